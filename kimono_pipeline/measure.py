@@ -1,0 +1,144 @@
+"""Measurements on meshes: edge-set dimensions, UV->3D distortion, mesh checks.
+
+All lengths in cm. A dimension is the sum of the lengths of a fixed set of mesh
+edges (method.md step 2); ``erihaba`` is measured on the folded collar, so its
+edge set is counted twice.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Dimensions whose edge set measures half the dimension (the collar is worn folded).
+EDGE_SET_SCALE = {"erihaba": 2.0}
+
+
+def edge_set_length(V: np.ndarray, edges: np.ndarray) -> float:
+    """Sum of the 3D lengths of ``edges`` ((k, 2) int) on vertices ``V`` ((n, 3))."""
+    edges = np.asarray(edges, dtype=np.int64)
+    return float(np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1).sum())
+
+
+def dimensions(V: np.ndarray, edge_sets: dict) -> dict:
+    """Every dimension of ``edge_sets`` measured on ``V``, cm."""
+    return {
+        name: EDGE_SET_SCALE.get(name, 1.0) * edge_set_length(V, e)
+        for name, e in edge_sets.items()
+    }
+
+
+def uv_dimensions(uv: np.ndarray, F: np.ndarray, face_part: np.ndarray, probes: dict,
+                  part_left_back: int, collar_overlap: float) -> dict:
+    """身丈 and おはしょり from the bolt UV of the left back panel at the centre back.
+
+    ``probes`` names the vertices at the bottom of the collar band, the fold
+    edge (upper and skirt side) and the hem; the UV of each is read from a
+    left-back face corner. 身丈 is the panel's UV extent from the hem to the
+    collar band plus ``collar_overlap`` (cm, the 3D length of the centre back
+    hidden under the collar, from the erihaba edge set).
+    """
+    def v_of(vertex):
+        faces, corner = np.nonzero(F == vertex)
+        ok = face_part[faces] == part_left_back
+        if not ok.any():
+            raise ValueError(f"vertex {vertex} is on no left-back face")
+        return float(uv[faces[ok][0], corner[ok][0], 1])
+
+    top = v_of(probes["collar_band_bottom"])
+    fe_up = v_of(probes["fold_edge_upper"])
+    fe_sk = v_of(probes["fold_edge_skirt"])
+    hem = v_of(probes["hem"])
+    return {"mitake": abs(hem - top) + collar_overlap, "ohashori": abs(fe_sk - fe_up)}
+
+
+def uv_singular_values(V: np.ndarray, F: np.ndarray, uv: np.ndarray):
+    """Per-triangle singular values of the UV->3D map and the signed UV area.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    uv : (m, 3, 2) float
+        Face-corner UV (same unit as V).
+
+    Returns
+    -------
+    s : (m, 2) float
+        Larger and smaller singular value per triangle (1 = no stretch).
+    uv_area : (m,) float
+        Signed UV area (negative: the UV triangle is flipped against the
+        surface orientation).
+    area : (m,) float
+        3D area.
+    """
+    P = V[F]
+    e1 = P[:, 1] - P[:, 0]
+    e2 = P[:, 2] - P[:, 0]
+    n = np.cross(e1, e2)
+    area2 = np.linalg.norm(n, axis=1)
+    # orthonormal frame of each triangle
+    x = e1 / np.linalg.norm(e1, axis=1, keepdims=True)
+    y = np.cross(n / area2[:, None], x)
+    p1 = np.stack([np.einsum("ij,ij->i", e1, x), np.zeros(len(F))], 1)
+    p2 = np.stack([np.einsum("ij,ij->i", e2, x), np.einsum("ij,ij->i", e2, y)], 1)
+    d1 = uv[:, 1] - uv[:, 0]
+    d2 = uv[:, 2] - uv[:, 0]
+    Muv = np.stack([d1, d2], 2)  # columns: uv edge vectors (m, 2, 2)
+    M3 = np.stack([p1, p2], 2)
+    uv_area = 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    J = M3 @ np.linalg.inv(Muv)  # maps uv -> local 3D coordinates
+    s = np.linalg.svd(J, compute_uv=False)
+    return s, uv_area, 0.5 * area2
+
+
+def stretch_report(V, F, uv, lo=0.9, hi=1.1) -> dict:
+    """Area fraction with both singular values in [lo, hi], flips, percentiles."""
+    s, uv_area, area = uv_singular_values(V, F, uv)
+    ok = (s[:, 0] <= hi) & (s[:, 1] >= lo)
+    dev = np.abs(s - 1.0).max(axis=1)
+    order = np.argsort(dev)
+    cum = np.cumsum(area[order]) / area.sum()
+    p95 = float(dev[order][np.searchsorted(cum, 0.95)])
+    return {
+        "area_fraction_in_range": float(area[ok].sum() / area.sum()),
+        "flipped": int((uv_area <= 0).sum()),
+        "stretch_dev_p95": p95,
+        "stretch_dev_max": float(dev.max()),
+    }
+
+
+def manifold_report(F: np.ndarray, n_vertices: int) -> dict:
+    """Edge manifoldness, vertex manifoldness (one fan per vertex) and orientation."""
+    F = np.asarray(F, dtype=np.int64)
+    he = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    key = np.sort(he, axis=1)
+    _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.ravel()
+    non_manifold_edges = int((counts > 2).sum())
+    # consistent orientation: an interior edge is used once in each direction
+    _, dcounts = np.unique(he, axis=0, return_counts=True)
+    misoriented = int((dcounts > 1).sum())
+    boundary = key[counts[inv] == 1]
+    # a vertex is manifold when its boundary edges number 0 or 2
+    bcount = np.bincount(boundary.ravel(), minlength=n_vertices)
+    used = np.zeros(n_vertices, bool)
+    used[F.ravel()] = True
+    return {
+        "non_manifold_edges": non_manifold_edges,
+        "misoriented_edges": misoriented,
+        "boundary_edges": int(len(boundary)),
+        "vertices_with_odd_boundary": int(((bcount % 2) == 1).sum()),
+        "vertices_with_many_boundary_edges": int((bcount > 2).sum()),
+        "unused_vertices": int((~used).sum()),
+    }
+
+
+def self_intersections(V: np.ndarray, F: np.ndarray) -> int:
+    """Number of faces that intersect a non-adjacent face (MeshLab's exact test)."""
+    import pymeshlab  # noqa: PLC0415 (heavy; only the checks need it)
+
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(V, np.float64),
+                               face_matrix=np.asarray(F, np.int32)))
+    ms.compute_selection_by_self_intersections_per_face()
+    return int(ms.current_mesh().selected_face_number())
