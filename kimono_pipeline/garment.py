@@ -235,7 +235,7 @@ class _RoofHalf:
             radial = np.stack([row[:, 0], np.zeros(len(row)), row[:, 2]], 1)
             radial /= np.maximum(np.linalg.norm(radial, axis=1, keepdims=True), 1e-9)
             bul = prof[:, None] * radial
-            lo, hi = -3.0, 12.0
+            lo, hi = -10.0, 40.0
             for _ in range(50):
                 mid = 0.5 * (lo + hi)
                 if _polyline_length(row + mid * bul) > L[i]:
@@ -386,13 +386,9 @@ def _key_rows(G: _Geometry) -> dict:
 
     t_xc = _bisect(E_minus(0.0), G.t_oh, G.t_fold)  # the two front edges cross
     t_xc2 = _bisect(E_minus(0.5), G.t_oh, G.t_fold)  # 下前 collar fully hidden below
-    ts = np.linspace(G.t_oh, G.t_fold, 20001)
-    along = G.collar_along_front(ts)
-    t_tm = float(np.interp(G.d["tomoeri_take"], along[::-1], ts[::-1]))
     rows = {
         "oh": G.t_oh,
         "sb": G.t_sb,
-        "tm": t_tm,
         "ks": G.t_ks,
         "xc2": t_xc2,
         "xc": t_xc,
@@ -541,7 +537,7 @@ class _Sleeve:
 
 
 # ------------------------------------------------------------------------ build
-def _fold_polyline(G: _Geometry):
+def _fold_polyline(G: _Geometry, dip: float | None = None):
     """Shoulder fold (肩山), left half: knots (x, y relative to the neck) and S.
 
     Inside the neck slit (|x| < 衿肩あき, no cloth) the construction line dips by
@@ -552,7 +548,7 @@ def _fold_polyline(G: _Geometry):
     g = G.d
     p = G.pose
     e = G.e
-    dip = min(p.emon_dip, 0.9 * e)
+    dip = min(p.emon_dip if dip is None else dip, 0.9 * e)
     x1 = np.sqrt(e * e - dip * dip)
     xn = max(p.neck_plateau, x1 + 0.5)
     slope = np.radians(p.shoulder_slope)
@@ -642,15 +638,24 @@ def build_kimono(
     seam = _SECTION.points(0.5 * G.L_b(t_sb), girth_sb)  # left side seam (x, z)
     x_s, z_s = float(seam[0]), float(seam[1])
 
-    xs, ys, S2 = _fold_polyline(G)
-    S_rel = np.array([S2[0], S2[1], z_s])
-    sleeve = _Sleeve(G, S_rel)
-    A_ab = sleeve.point(np.array(0.0), np.array(g["sodetsuke"]))
     miya = g["miyatsuguchi"]
-    dxz2 = (A_ab[0] - x_s) ** 2 + (A_ab[2] - z_s) ** 2
-    if dxz2 >= miya**2:
-        raise GarmentError("the 身八つ口 cannot reach the torso from the armhole")
-    y_sb = float(A_ab[1] - np.sqrt(miya**2 - dxz2))
+    Lcol = G.t_fold - t_sb
+    z_bc = float(_SECTION.points(0.0, girth_sb)[1])  # centre back of the torso
+    # the collar is pulled back (衣紋) as far as the centre back needs to reach
+    # the torso within the flap's length: at least pose.emon_dip
+    for dip in np.arange(pose.emon_dip, 0.9 * G.e, 0.25):
+        xs, ys, S2 = _fold_polyline(G, dip)
+        S_rel = np.array([S2[0], S2[1], z_s])
+        sleeve = _Sleeve(G, S_rel)
+        A_ab = sleeve.point(np.array(0.0), np.array(g["sodetsuke"]))
+        dxz2 = (A_ab[0] - x_s) ** 2 + (A_ab[2] - z_s) ** 2
+        if dxz2 >= miya**2:
+            raise GarmentError("the 身八つ口 cannot reach the torso from the armhole")
+        y_sb = float(A_ab[1] - np.sqrt(miya**2 - dxz2))
+        if np.hypot(ys[0] - y_sb, z_s - z_bc) < 0.993 * Lcol:
+            break
+    else:
+        raise GarmentError("the back flap cannot reach the torso even with the collar pulled back")
     shift = np.array([0.0, HEM_HEIGHT - (y_sb - t_sb), 0.0])
 
     def y_of(t):  # torso rows are horizontal, the centre back vertical
@@ -662,7 +667,6 @@ def build_kimono(
         return np.stack([xz[..., 0], y, xz[..., 1]], -1)
 
     # ---- the roof: fold, armholes, 身八つ口 ---------------------------------
-    Lcol = G.t_fold - t_sb
     K = 241
     fold_x = np.linspace(-S2[0], S2[0], 4001)
     fold_y = np.interp(np.abs(fold_x), xs, ys)
@@ -744,7 +748,8 @@ def build_kimono(
     Lb = G.L_b(t_up)
     sc = 0.5 * Lb
     cols_ub = np.stack([0 * t_up, sc - G.e - G.c, sc - G.e, sc, sc + G.e, sc + G.e + G.c, Lb])
-    i_cb, i_nk, i_tm = (_ROW_ORDER.index(k) for k in ("cb", "nk", "tm"))
+    # the 共衿 covers the 上前's collar down to where the fronts cross
+    i_cb, i_nk, i_tm = (_ROW_ORDER.index(k) for k in ("cb", "nk", "xc"))
     lab_ub, lab_uf = [], []
     for bnd in interval_band:
         if bnd < i_cb:
@@ -833,6 +838,8 @@ def build_kimono(
         "y_hem": HEM_HEIGHT,
         "y_top": float(shift[1]),
         "side_seam_xz": [x_s, z_s],
+        "emon_dip": float(-ys[0]),
+        "sodehaba": float(g["sodehaba"]),
         "shoulder_S": (S_rel + shift).tolist(),
         "arm_dir": sleeve.A.tolist(),
         "sleeve_depth_dir": sleeve.Dn.tolist(),

@@ -282,7 +282,12 @@ def _apply_bolt_limits(d: dict, hip: float) -> None:
         )
     max_sode = W - SA_SODETSUKE - SA_SODEGUCHI
     max_kata = W - SA_SENUI - SA_WAKI_MIN
-    if d["sodehaba"] > max_sode or d["katahaba"] > max_kata:
+    if d["sodehaba"] > max_sode:
+        # a sleeve at the bolt limit gives the rest of 裄 to the shoulder
+        # (kimonoclub post_140: both top out at about 34 cm)
+        d["sodehaba"] = max_sode
+        d["katahaba"] = d["yuki"] - max_sode
+    if d["katahaba"] > max_kata:
         raise SizingError(
             f"yuki={d['yuki']:.1f} cm (sodehaba {d['sodehaba']:.2f}, katahaba "
             f"{d['katahaba']:.2f}) exceeds the bolt limit yuki <= "

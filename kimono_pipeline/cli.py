@@ -1,0 +1,131 @@
+"""``kimono-pipeline``: the command line of every stage (units: cm unless named)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def _body_args(p):
+    p.add_argument("--height", type=float, required=True, help="cm")
+    p.add_argument("--bust", type=float, required=True, help="cm")
+    p.add_argument("--waist", type=float, required=True, help="cm")
+    p.add_argument("--hip", type=float, required=True, help="cm")
+    p.add_argument("--yuki", type=float, default=None, help="measured 裄, cm (optional)")
+    p.add_argument("--neck", type=float, default=None, help="neck girth, cm (optional)")
+
+
+def _body(a) -> dict:
+    return {k: getattr(a, k) for k in ("height", "bust", "waist", "hip", "yuki", "neck")
+            if getattr(a, k) is not None}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="kimono-pipeline", description=__doc__)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+
+    p = sub.add_parser("sizing", help="body measurements -> tailoring dimensions (cm)")
+    _body_args(p)
+    p.add_argument("--bolt-width", type=float, default=None, help="cm")
+    p.add_argument("--formula", action="append", default=[], metavar="NAME=CHOICE")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+
+    p = sub.add_parser("synth", help="generate a kimono for a body and scan it")
+    _body_args(p)
+    p.add_argument("--seed", type=int, required=True)
+    p.add_argument("--out", required=True)
+    p.add_argument("--template", default=None,
+                   help="template directory whose topology to use (default: rebuild)")
+
+    p = sub.add_parser("make-raw-scans", help="regenerate the shipped raw_scans/")
+    p.add_argument("--out", default="raw_scans")
+
+    p = sub.add_parser("validate", help="check config.yaml and the manifest")
+    p.add_argument("--config", default="config.yaml")
+    p.add_argument("--manifest", default=None)
+
+    p = sub.add_parser("summarize-scan", help="per-scan summary JSON")
+    p.add_argument("--scan", required=True)
+    p.add_argument("--out", required=True)
+
+    a = ap.parse_args(argv)
+    try:
+        return _dispatch(a)
+    except ValueError as exc:  # SizingError, LayoutError, ManifestError, GarmentError
+        print(f"kimono-pipeline {a.cmd}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+def _dispatch(a) -> int:
+    if a.cmd == "sizing":
+        from .sizing import DIMENSION_NAMES, tailoring_dimensions
+
+        formulas = {}
+        for item in a.formula:
+            if "=" not in item:
+                raise ValueError(f"--formula expects NAME=CHOICE, got {item!r}")
+            k, v = item.split("=", 1)
+            formulas[k] = v
+        kw = {"formulas": formulas}
+        if a.bolt_width is not None:
+            kw["bolt_width"] = a.bolt_width
+        d = tailoring_dimensions(**_body(a), **kw)
+        if a.json:
+            print(json.dumps(d, indent=2))
+        else:
+            for k in DIMENSION_NAMES:
+                print(f"{k:14s} {d[k]:8.2f} cm")
+        return 0
+    if a.cmd == "synth":
+        from .synth import run_synth, template_spec
+
+        spec = template_spec() if a.template is None else _spec_from_template(a.template)
+        rep = run_synth(_body(a), seed=a.seed, out=a.out, spec=spec)
+        print(json.dumps(rep))
+        return 0
+    if a.cmd == "make-raw-scans":
+        import time
+
+        from .synth import make_raw_scans
+
+        t0 = time.perf_counter()
+        rep = make_raw_scans(a.out)
+        for r in rep:
+            print(json.dumps(r))
+        print(f"generated {len(rep)} scans in {time.perf_counter() - t0:.1f} s")
+        return 0
+    if a.cmd == "validate":
+        from .manifest import load_config, load_manifest
+
+        cfg = load_config(a.config)
+        rows = load_manifest(a.manifest or cfg["manifest"])
+        ids = [r["id"] for r in rows]
+        if cfg["base_scan"] not in ids:
+            raise ValueError(f"{a.config}: key 'base_scan': {cfg['base_scan']!r} is not a manifest id")
+        print(f"ok: {len(rows)} scans, {len(cfg['bodies'])} bodies")
+        return 0
+    if a.cmd == "summarize-scan":
+        from .summary import run
+
+        print(json.dumps(run(a.scan, a.out)))
+        return 0
+    raise AssertionError(a.cmd)
+
+
+def _spec_from_template(path) -> dict:
+    import numpy as np
+
+    from .synth import template_spec
+
+    with np.load(f"{path}/template.npz") as z:
+        spec = json.loads(str(z["spec_json"]))
+    # the weld map is rebuilt from the same spec (deterministic)
+    full = template_spec()
+    if {k: v for k, v in full.items() if k != "_weld"} != spec:
+        raise ValueError(f"{path}/template.npz: field 'spec_json' differs from this generator's")
+    return full
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

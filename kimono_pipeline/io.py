@@ -1,0 +1,120 @@
+"""Reading and writing files; every writer is atomic (temporary file + rename).
+
+Units: the package works in cm; scans on disk are in the unit their meta.yaml
+names (the virtual scanner writes mm).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+
+@contextmanager
+def atomic_path(path):
+    """Yield a temporary path beside ``path``; rename it over ``path`` on success."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_bytes(path, data: bytes) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def write_text(path, text: str) -> None:
+    write_bytes(path, text.encode("utf-8"))
+
+
+def write_json(path, obj) -> None:
+    write_text(path, json.dumps(obj, indent=2, sort_keys=True, default=_json_default) + "\n")
+
+
+def _json_default(o):
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, np.integer | np.floating | np.bool_):
+        return o.item()
+    raise TypeError(f"cannot write {type(o).__name__} to JSON")
+
+
+def write_npy(path, arr) -> None:
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            np.save(f, np.asarray(arr), allow_pickle=False)
+
+
+def write_npz(path, **arrays) -> None:
+    with atomic_path(path) as tmp:
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **arrays)
+
+
+def ply_bytes(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None = None,
+              comment: str = "") -> bytes:
+    """Binary little-endian PLY: float32 xyz, optional uint8 rgb, int32 faces."""
+    V = np.asarray(V, dtype="<f4")
+    F = np.asarray(F, dtype="<i4")
+    header = ["ply", "format binary_little_endian 1.0"]
+    if comment:
+        header.append(f"comment {comment}")
+    header += [f"element vertex {len(V)}", "property float x", "property float y",
+               "property float z"]
+    if colors is not None:
+        header += ["property uchar red", "property uchar green", "property uchar blue"]
+    header += [f"element face {len(F)}", "property list uchar int vertex_indices",
+               "end_header"]
+    head = ("\n".join(header) + "\n").encode("ascii")
+    if colors is not None:
+        vdt = np.dtype([("p", "<f4", 3), ("c", "u1", 3)])
+        vert = np.empty(len(V), dtype=vdt)
+        vert["p"] = V
+        vert["c"] = np.asarray(colors, dtype=np.uint8)
+    else:
+        vert = V
+    fdt = np.dtype([("n", "u1"), ("i", "<i4", 3)])
+    face = np.empty(len(F), dtype=fdt)
+    face["n"] = 3
+    face["i"] = F
+    return head + vert.tobytes() + face.tobytes()
+
+
+def write_ply(path, V, F, colors=None, comment: str = "") -> None:
+    write_bytes(path, ply_bytes(V, F, colors, comment))
+
+
+def write_obj(path, V, F, uv_corners=None, groups=None, group_names=None,
+              comment: str = "") -> None:
+    """Wavefront OBJ with per-corner ``vt`` and one group per part."""
+    lines = [f"# {comment}"] if comment else []
+    lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in np.asarray(V)]
+    F = np.asarray(F)
+    if uv_corners is not None:
+        uvs = np.asarray(uv_corners).reshape(-1, 2)
+        lines += [f"vt {u:.5f} {v:.5f}" for u, v in uvs]
+    order = np.argsort(groups, kind="stable") if groups is not None else np.arange(len(F))
+    current = None
+    for fi in order:
+        if groups is not None and groups[fi] != current:
+            current = groups[fi]
+            lines.append(f"g {group_names[current] if group_names else current}")
+        a, b, c = F[fi] + 1
+        if uv_corners is not None:
+            t = 3 * fi + 1
+            lines.append(f"f {a}/{t} {b}/{t + 1} {c}/{t + 2}")
+        else:
+            lines.append(f"f {a} {b} {c}")
+    write_text(path, "\n".join(lines) + "\n")

@@ -1,0 +1,65 @@
+"""Per-scan summary: what a raw scan holds, before any processing.
+
+Stage function :func:`summarize_scan` (arrays in, dict out) and :func:`run`
+(paths in, JSON out), used by the workflow rule ``summarize_scan`` and the CLI.
+Lengths are reported in cm, converted from the unit in meta.yaml.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from .io import write_json
+from .manifest import ManifestError, load_meta
+
+UNIT_TO_CM = {"mm": 0.1, "cm": 1.0, "m": 100.0}
+
+
+def summarize_scan(V: np.ndarray, F: np.ndarray, unit: str) -> dict:
+    """Counts, extent (cm), components and boundary loops of a scan mesh."""
+    scale = UNIT_TO_CM[unit]
+    mesh = trimesh.Trimesh(V * scale, F, process=False)
+    comps = trimesh.graph.connected_component_labels(mesh.face_adjacency, len(F))
+    sizes = np.bincount(comps)
+    edges = np.sort(mesh.edges, axis=1)
+    _, counts = np.unique(edges, axis=0, return_counts=True)
+    ext = mesh.bounds[1] - mesh.bounds[0]
+    return {
+        "vertices": int(len(V)),
+        "faces": int(len(F)),
+        "extent_cm": [round(float(x), 3) for x in ext],
+        "area_cm2": round(float(mesh.area), 2),
+        "components": int(len(sizes)),
+        "largest_component_faces": int(sizes.max()),
+        "small_components": int((sizes < 100).sum()),
+        "boundary_edges": int((counts == 1).sum()),
+        "non_manifold_edges": int((counts > 2).sum()),
+    }
+
+
+def run(scan_dir, out_json) -> dict:
+    """Summarise ``scan_dir`` (scan.ply + meta.yaml) into ``out_json``."""
+    scan_dir = Path(scan_dir)
+    meta = load_meta(scan_dir)
+    ply = scan_dir / "scan.ply"
+    if not ply.is_file():
+        raise ManifestError(f"{ply}: scan not found")
+    try:
+        mesh = trimesh.load(ply, process=False, force="mesh")
+    except Exception as exc:  # trimesh raises many types on broken files
+        raise ManifestError(f"{ply}: cannot read PLY: {exc}") from None
+    V = np.asarray(mesh.vertices, float)
+    F = np.asarray(mesh.faces, np.int64)
+    if len(V) == 0 or len(F) == 0:
+        raise ManifestError(f"{ply}: empty mesh")
+    if not np.isfinite(V).all():
+        raise ManifestError(f"{ply}: vertex coordinates contain NaN or infinity")
+    unit = meta.get("units", "mm")
+    summary = {"id": meta.get("id", scan_dir.name), "unit_in": unit, **summarize_scan(V, F, unit)}
+    summary["sha256"] = hashlib.sha256(ply.read_bytes()).hexdigest()
+    write_json(out_json, summary)
+    return summary

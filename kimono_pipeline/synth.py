@@ -1,0 +1,157 @@
+"""Synthetic raw scans: body -> tailoring -> worn kimono -> scan + ground truth.
+
+``run_synth`` writes one scan directory; ``make_raw_scans`` regenerates the
+shipped ``raw_scans/`` (manifest, template, 11 scans) byte-identically.
+Units: scans in mm (meta.yaml says so), truth and template in cm.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .bolt import PART_NAMES
+from .garment import DEFAULT_EDGE, Kimono, build_kimono, make_spec
+from .io import write_json, write_npy, write_npz, write_obj, write_ply, write_text
+from .scanner import ScannerSettings, scan
+from .sizing import tailoring_dimensions
+
+#: The base body (JIS 9AR standard) and the ten targets of the shipped library.
+BASE = {"id": "base_9AR", "height": 158.0, "bust": 83.0, "waist": 64.0, "hip": 91.0,
+        "yuki": 65.0}
+TARGETS = [
+    {"id": "petite_7AP", "height": 148.0, "bust": 80.0, "waist": 61.0, "hip": 87.0, "yuki": 61.0},
+    {"id": "S_7AR", "height": 153.0, "bust": 80.0, "waist": 61.0, "hip": 89.0, "yuki": 63.0},
+    {"id": "S_narrow", "height": 155.0, "bust": 78.0, "waist": 60.0, "hip": 86.0, "yuki": 64.0},
+    {"id": "short_wide", "height": 152.0, "bust": 90.0, "waist": 74.0, "hip": 97.0, "yuki": 62.0},
+    {"id": "M_long_arm", "height": 158.0, "bust": 83.0, "waist": 64.0, "hip": 91.0, "yuki": 67.5},
+    {"id": "M_wide", "height": 158.0, "bust": 88.0, "waist": 70.0, "hip": 96.0, "yuki": 65.0},
+    {"id": "L_11AR", "height": 160.0, "bust": 86.0, "waist": 67.0, "hip": 93.0, "yuki": 66.0},
+    {"id": "LL_15AR", "height": 160.0, "bust": 92.0, "waist": 76.0, "hip": 99.0, "yuki": 66.0},
+    {"id": "tall_slim", "height": 166.0, "bust": 80.0, "waist": 62.0, "hip": 88.0, "yuki": 67.0},
+    {"id": "tall_9AT", "height": 168.0, "bust": 85.0, "waist": 66.0, "hip": 93.0, "yuki": 67.5},
+]
+BODY_KEYS = ("height", "bust", "waist", "hip", "yuki")
+TEMPLATE_EDGE = DEFAULT_EDGE
+
+
+def base_dims() -> dict:
+    return tailoring_dimensions(**{k: BASE[k] for k in BODY_KEYS})
+
+
+def template_spec() -> dict:
+    """The template's grid spec (topology) and weld map, from the base body."""
+    d = base_dims()
+    spec = make_spec(d, edge=TEMPLATE_EDGE)
+    return build_kimono(d, spec=spec).spec
+
+
+def kimono_for(body: dict, spec: dict) -> Kimono:
+    dims = tailoring_dimensions(**{k: body[k] for k in BODY_KEYS if body.get(k) is not None})
+    return build_kimono(dims, spec=spec)
+
+
+def write_template(out: Path, kimono: Kimono) -> None:
+    """The base template: npz (source of truth) + OBJ to look at + a JSON summary."""
+    out = Path(out)
+    spec = {k: v for k, v in kimono.spec.items() if k != "_weld"}
+    arrays = {
+        "V": kimono.V.astype(np.float64),
+        "F": kimono.F.astype(np.int64),
+        "uv_corners": kimono.uv.astype(np.float64),
+        "face_part": kimono.face_part.astype(np.int64),
+        "vertex_param": kimono.vertex_param.astype(np.float64),
+        "part_names": np.array(PART_NAMES),
+        "spec_json": np.array(json.dumps(spec, sort_keys=True)),
+        "dims_json": np.array(json.dumps(kimono.dims, sort_keys=True)),
+        "info_json": np.array(json.dumps(kimono.info, sort_keys=True)),
+        "unit": np.array("cm"),
+    }
+    for name, e in kimono.edge_sets.items():
+        arrays[f"edges_{name}"] = e.astype(np.int64)
+    write_npz(out / "template.npz", **arrays)
+    write_obj(out / "template.obj", kimono.V, kimono.F, kimono.uv, kimono.face_part, PART_NAMES,
+              comment="kimono_pipeline base template; units: cm (xyz and bolt UV)")
+    write_json(out / "template.json", {
+        "unit": "cm", "vertices": len(kimono.V), "faces": len(kimono.F),
+        "edge_sets": sorted(kimono.edge_sets), "parts": list(PART_NAMES),
+        "generator_version": __version__,
+    })
+
+
+def run_synth(body: dict, *, seed: int, out, spec: dict | None = None,
+              settings: ScannerSettings | None = None, scan_id: str | None = None) -> dict:
+    """Generate, scan and write one scan directory ``out`` (scan.ply, meta.yaml, truth/)."""
+    out = Path(out)
+    spec = spec or template_spec()
+    k = kimono_for(body, spec)
+    s = settings or ScannerSettings()
+    r = scan(k, body, seed=seed, settings=s)
+    write_ply(out / "scan.ply", r["V"], r["F"], r["colors"],
+              comment="kimono_pipeline virtual scan; units: mm")
+    meta = {
+        "id": scan_id or out.name,
+        "units": "mm",
+        "body_cm": {key: float(body[key]) for key in BODY_KEYS if body.get(key) is not None},
+        "scanner": {
+            "kind": "virtual (kimono_pipeline.scanner)",
+            "views": 16,
+            "noise_mm": s.noise_mm,
+            "poisson_depth": s.poisson_depth,
+            "seed": int(seed),
+        },
+        "generator_version": __version__,
+    }
+    write_text(out / "meta.yaml", _yaml(meta))
+    truth = out / "truth"
+    write_ply(truth / "kimono_surface.ply", k.V, k.F,
+              comment="true kimono surface, template topology; units: cm, template frame")
+    write_npy(truth / "correspondence.npy", k.V.astype(np.float32))
+    write_npy(truth / "uv_corners.npy", k.uv.astype(np.float32))
+    write_json(truth / "dimensions.json", {"unit": "cm", **{
+        key: v for key, v in k.dims.items() if isinstance(v, float) and not isinstance(v, bool)
+    }})
+    write_json(truth / "pose.json", r["pose"])
+    return {"id": meta["id"], "vertices": r["stats"]["vertices"], "faces": r["stats"]["faces"],
+            "bytes": (out / "scan.ply").stat().st_size}
+
+
+def _yaml(obj, indent=0) -> str:
+    """Tiny deterministic YAML writer for nested dicts of scalars."""
+    lines = []
+    pad = "  " * indent
+    for key, value in obj.items():
+        if isinstance(value, dict):
+            lines.append(f"{pad}{key}:")
+            lines.append(_yaml(value, indent + 1).rstrip("\n"))
+        elif isinstance(value, str):
+            lines.append(f"{pad}{key}: {json.dumps(value)}")
+        else:
+            lines.append(f"{pad}{key}: {value}")
+    return "\n".join(lines) + "\n"
+
+
+def make_raw_scans(out) -> list[dict]:
+    """Regenerate ``raw_scans/``: template, manifest and the 11 scans (deterministic)."""
+    out = Path(out)
+    d = base_dims()
+    spec = make_spec(d, edge=TEMPLATE_EDGE)
+    base = build_kimono(d, spec=spec)
+    spec = base.spec
+    write_template(out / "template", base)
+    rows = []
+    report = []
+    for i, body in enumerate([BASE, *TARGETS]):
+        role = "base" if i == 0 else "target"
+        seed = 1000 + i
+        rep = run_synth(body, seed=seed, out=out / body["id"], spec=spec, scan_id=body["id"])
+        report.append(rep)
+        rows.append([body["id"], role] + [f"{body[k]:g}" for k in BODY_KEYS]
+                    + [f"synthetic:kimono_pipeline {__version__} seed={seed}"])
+    header = ["id", "role", *BODY_KEYS, "source"]
+    write_text(out / "manifest.tsv",
+               "\n".join("\t".join(r) for r in [header, *rows]) + "\n")
+    return report
