@@ -149,7 +149,5 @@ def cutting_layout(
     rects["okumi_R"] = Rect(half, v + L["okumi"], half, L["okumi"])
     v += max(L["eri"] + L["tomoeri"], 2 * L["okumi"])
     if v > bolt_length:
-        raise LayoutError(
-            f"the parts need {v:.1f} cm of bolt but bolt_length is {bolt_length:g} cm"
-        )
+        raise LayoutError(f"the parts need {v:.1f} cm of bolt but bolt_length is {bolt_length:g} cm")
     return Layout(W, float(bolt_length), rects, v)

@@ -17,8 +17,11 @@ def _body_args(p):
 
 
 def _body(a) -> dict:
-    return {k: getattr(a, k) for k in ("height", "bust", "waist", "hip", "yuki", "neck")
-            if getattr(a, k) is not None}
+    return {
+        k: getattr(a, k)
+        for k in ("height", "bust", "waist", "hip", "yuki", "neck")
+        if getattr(a, k) is not None
+    }
 
 
 def main(argv=None) -> int:
@@ -35,8 +38,9 @@ def main(argv=None) -> int:
     _body_args(p)
     p.add_argument("--seed", type=int, required=True)
     p.add_argument("--out", required=True)
-    p.add_argument("--template", default=None,
-                   help="template directory whose topology to use (default: rebuild)")
+    p.add_argument(
+        "--template", default=None, help="template directory whose topology to use (default: rebuild)"
+    )
 
     p = sub.add_parser("make-raw-scans", help="regenerate the shipped raw_scans/")
     p.add_argument("--out", default="raw_scans")

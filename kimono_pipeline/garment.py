@@ -292,9 +292,7 @@ class _Geometry:
     def w_b(self, t):
         g = self.d
         t = np.asarray(t, float)
-        up = g["ushirohaba"] + (g["katahaba"] - g["ushirohaba"]) * (t - self.t_sb) / (
-            self.t_fold - self.t_sb
-        )
+        up = g["ushirohaba"] + (g["katahaba"] - g["ushirohaba"]) * (t - self.t_sb) / (self.t_fold - self.t_sb)
         return np.where(t <= self.t_sb, g["ushirohaba"], up)
 
     def w_f(self, t):
@@ -402,13 +400,13 @@ def _key_rows(G: _Geometry) -> dict:
 
 def _check_order(rows: dict, order) -> None:
     vals = [rows[k] for k in order]
-    if order[0] != "oh" or order[-1] != "fold" or not all(
-        b - a > 0.05 for a, b in zip(vals, vals[1:], strict=False)
+    if (
+        order[0] != "oh"
+        or order[-1] != "fold"
+        or not all(b - a > 0.05 for a, b in zip(vals, vals[1:], strict=False))
     ):
         pretty = ", ".join(f"{k}={rows[k]:.2f}" for k in order)
-        raise GarmentError(
-            f"the key rows of this body are not in the template's order: {pretty}"
-        )
+        raise GarmentError(f"the key rows of this body are not in the template's order: {pretty}")
 
 
 # ------------------------------------------------------------------------- spec
@@ -512,8 +510,10 @@ class _Sleeve:
         dg = np.gradient(gg, fine, axis=1)
         integrand = np.sqrt(np.clip(1.0 - dg * dg, 0.0, None))
         cum = np.concatenate(
-            [np.zeros((len(ua), 1)),
-             np.cumsum(0.5 * (integrand[:, 1:] + integrand[:, :-1]) * np.diff(fine), axis=1)],
+            [
+                np.zeros((len(ua), 1)),
+                np.cumsum(0.5 * (integrand[:, 1:] + integrand[:, :-1]) * np.diff(fine), axis=1),
+            ],
             axis=1,
         )
         out = np.empty(a.size)
@@ -588,9 +588,7 @@ def _corner_remap(a, b, a_max, st, r):
     return np.where(a <= a0, a, a0 + (a - a0) * (edge - a0) / (a_max - a0))
 
 
-def build_kimono(
-    dims: dict, *, spec: dict | None = None, pose: Pose | None = None
-) -> Kimono:
+def build_kimono(dims: dict, *, spec: dict | None = None, pose: Pose | None = None) -> Kimono:
     """Generate the worn kimono for tailoring dimensions ``dims``.
 
     Parameters
@@ -628,7 +626,7 @@ def build_kimono(
     interval_band = np.concatenate(band)[1:]
     row_of = {"oh": 0}
     acc = 0
-    for (a, b), k in zip(pairs, spec["upper_rows"], strict=True):
+    for (_, b), k in zip(pairs, spec["upper_rows"], strict=True):
         acc += k
         row_of[b] = acc
 
@@ -729,8 +727,7 @@ def build_kimono(
 
     n_sk, n_ov = spec["skirt_rows"]
     t_sk = np.concatenate(
-        [np.linspace(0.0, keys["oh"], n_sk + 1),
-         np.linspace(keys["oh"], keys["oh"] + 1.6, n_ov + 1)[1:]]
+        [np.linspace(0.0, keys["oh"], n_sk + 1), np.linspace(keys["oh"], keys["oh"] + 1.6, n_ov + 1)[1:]]
     )
 
     # ---- grids -------------------------------------------------------------
@@ -739,11 +736,25 @@ def build_kimono(
     mR, mL, oL = PART_ID["migoro_R"], PART_ID["migoro_L"], PART_ID["okumi_L"]
     eri, tom = PART_ID["eri"], PART_ID["tomoeri"]
     n_int = len(t_sk) - 1
-    mb.add_grid("skirt_back", lambda sg, t: skirt_pos("back", sg, t), t_sk, np.stack([0 * t_sk, 0.5 * L_bsk, L_bsk]),
-                spec["skirt_back_cols"], np.tile([mR, mL], (n_int, 1)), -1)
+    mb.add_grid(
+        "skirt_back",
+        lambda sg, t: skirt_pos("back", sg, t),
+        t_sk,
+        np.stack([0 * t_sk, 0.5 * L_bsk, L_bsk]),
+        spec["skirt_back_cols"],
+        np.tile([mR, mL], (n_int, 1)),
+        -1,
+    )
     wok = G.w_ok(t_sk)
-    mb.add_grid("skirt_front", lambda sg, t: skirt_pos("front", sg, t), t_sk, np.stack([0 * t_sk, wok, G.L_f_skirt(t_sk)]),
-                spec["skirt_front_cols"], np.tile([oL, mL], (n_int, 1)), +1)
+    mb.add_grid(
+        "skirt_front",
+        lambda sg, t: skirt_pos("front", sg, t),
+        t_sk,
+        np.stack([0 * t_sk, wok, G.L_f_skirt(t_sk)]),
+        spec["skirt_front_cols"],
+        np.tile([oL, mL], (n_int, 1)),
+        +1,
+    )
 
     Lb = G.L_b(t_up)
     sc = 0.5 * Lb
@@ -760,21 +771,37 @@ def build_kimono(
             lab_ub.append([mR, tom, HOLE, HOLE, tom, mL])
         col = eri if bnd < i_tm else tom
         lab_uf.append([mR, tom, HOLE, col, col, mL])
-    mb.add_grid("upper_back", lambda sg, t: upper_pos("back", sg, t), t_up, cols_ub, spec["upper_back_cols"],
-                np.array(lab_ub), -1)
-    mb.add_grid("upper_front", lambda sg, t: upper_pos("front", sg, t), t_up, _front_columns(G, t_up), spec["upper_front_cols"],
-                np.array(lab_uf), +1)
+    mb.add_grid(
+        "upper_back",
+        lambda sg, t: upper_pos("back", sg, t),
+        t_up,
+        cols_ub,
+        spec["upper_back_cols"],
+        np.array(lab_ub),
+        -1,
+    )
+    mb.add_grid(
+        "upper_front",
+        lambda sg, t: upper_pos("front", sg, t),
+        t_up,
+        _front_columns(G, t_up),
+        spec["upper_front_cols"],
+        np.array(lab_uf),
+        +1,
+    )
 
     # sleeves: the b samples near the armhole are the body's rows
     b_att = np.sort(G.t_fold - t_up[t_up >= keys["ab"] - 1e-9])
     st, r = g["sodetake"], g["sode_marumi"]
     nb = spec["sleeve_b"]
-    b_pos = np.concatenate([
-        b_att,
-        np.linspace(g["sodetsuke"], g["sodeguchi"], nb[0] + 1)[1:],
-        np.linspace(g["sodeguchi"], st - r, nb[1] + 1)[1:],
-        st - r + r * np.sin(np.linspace(0.0, np.pi / 2, nb[2] + 1)[1:]),
-    ])
+    b_pos = np.concatenate(
+        [
+            b_att,
+            np.linspace(g["sodetsuke"], g["sodeguchi"], nb[0] + 1)[1:],
+            np.linspace(g["sodeguchi"], st - r, nb[1] + 1)[1:],
+            st - r + r * np.sin(np.linspace(0.0, np.pi / 2, nb[2] + 1)[1:]),
+        ]
+    )
     b_all = np.concatenate([-b_pos[::-1], b_pos[1:]])
     a_lin = np.linspace(0.0, g["sodehaba"], spec["sleeve_a"] + 1)
     A_grid = _corner_remap(a_lin[None, :], b_all[:, None], g["sodehaba"], st, r)
@@ -791,8 +818,7 @@ def build_kimono(
     uv = _face_uv(G, mb, corners, face_part, layout)
 
     # ---- measurement edge sets ---------------------------------------------
-    gsb, gsf, gub, guf = (mb.grids[k] for k in
-                          ("skirt_back", "skirt_front", "upper_back", "upper_front"))
+    gsb, gsf, gub, guf = (mb.grids[k] for k in ("skirt_back", "skirt_front", "upper_back", "upper_front"))
     cb = spec["upper_back_cols"]
     j_c = cb[0] + cb[1] + cb[2]
     j_e = j_c + cb[3]
@@ -808,8 +834,10 @@ def build_kimono(
     j_mid = spec["sleeve_a"] // 2
     lines = {
         "kitake": [(gub, "col", j_c, 0, row_of["nk"]), (gsb, "col", j_sk_c, 0, n_sk)],
-        "katahaba": [(gub, "row", row_of["nk"], j_c, j_e),
-                     (gub, "row", row_of["fold"], j_e, gub["ids"].shape[1] - 1)],
+        "katahaba": [
+            (gub, "row", row_of["nk"], j_c, j_e),
+            (gub, "row", row_of["fold"], j_e, gub["ids"].shape[1] - 1),
+        ],
         "sodehaba": [(sl, "row", i_b0, 0, sl["ids"].shape[1] - 1)],
         "sodetake": [(sl, "col", j_mid, i_b0, i_st)],
         "sodetsuke": [(sl, "col", 0, i_b0, i_sdk)],
@@ -879,17 +907,26 @@ class _MeshBuilder:
         self.grids[name] = {"gid": gid, "ids": ids, "name": name}
         self.n += shape[0] * shape[1]
         nr, nc = shape
-        self.vparam.append(np.stack([np.full(nr * nc, float(gid)),
-                                     np.repeat(np.linspace(0, 1, nr), nc),
-                                     np.tile(np.linspace(0, 1, nc), nr)], 1))
+        self.vparam.append(
+            np.stack(
+                [
+                    np.full(nr * nc, float(gid)),
+                    np.repeat(np.linspace(0, 1, nr), nc),
+                    np.tile(np.linspace(0, 1, nc), nr),
+                ],
+                1,
+            )
+        )
         return gid, ids
 
     def _faces(self, gid, ids, cell_part, flip, c1, c2, seg):
         nr, nc = ids.shape
-        I, J = np.meshgrid(np.arange(nr - 1), np.arange(nc - 1), indexing="ij")
-        quads = np.stack([ids[I, J], ids[I, J + 1], ids[I + 1, J + 1], ids[I + 1, J]], -1)
-        qc1 = np.stack([c1[I, J], c1[I, J + 1], c1[I + 1, J + 1], c1[I + 1, J]], -1)
-        qc2 = np.stack([c2[I, J], c2[I, J + 1], c2[I + 1, J + 1], c2[I + 1, J]], -1)
+        ii, jj = np.meshgrid(np.arange(nr - 1), np.arange(nc - 1), indexing="ij")
+
+        def corners(a):
+            return np.stack([a[ii, jj], a[ii, jj + 1], a[ii + 1, jj + 1], a[ii + 1, jj]], -1)
+
+        quads, qc1, qc2 = corners(ids), corners(c1), corners(c2)
         keep = cell_part != HOLE
         order = np.array([[0, 1, 2], [0, 2, 3]])
         if flip:
@@ -897,16 +934,23 @@ class _MeshBuilder:
         for o in order:
             tri = quads[..., o][keep]
             self.F.append(tri)
-            self.corner.append(np.stack([np.full(tri.shape, float(gid)), qc1[..., o][keep],
-                                         qc2[..., o][keep],
-                                         np.repeat(seg[keep][:, None], 3, 1).astype(float)],
-                                        -1))
+            self.corner.append(
+                np.stack(
+                    [
+                        np.full(tri.shape, float(gid)),
+                        qc1[..., o][keep],
+                        qc2[..., o][keep],
+                        np.repeat(seg[keep][:, None], 3, 1).astype(float),
+                    ],
+                    -1,
+                )
+            )
             self.fpart.append(cell_part[keep])
 
     def add_grid(self, name, pos, t, cols, ncols, labels, outward):
         parts, segs = [], []
         for s, k in enumerate(ncols):
-            f = np.linspace(0.0, 1.0, k + 1)[(1 if s else 0):]
+            f = np.linspace(0.0, 1.0, k + 1)[(1 if s else 0) :]
             parts.append(cols[s][:, None] + (cols[s + 1] - cols[s])[:, None] * f[None, :])
             segs.append(np.full(len(f), s))
         sig = np.concatenate(parts, axis=1)
@@ -934,8 +978,7 @@ class _MeshBuilder:
         corner = np.concatenate(self.corner)
         fpart = np.concatenate(self.fpart)
         if weld is None:
-            _, first, inv = np.unique(np.round(V, 6), axis=0, return_index=True,
-                                      return_inverse=True)
+            _, first, inv = np.unique(np.round(V, 6), axis=0, return_index=True, return_inverse=True)
             rep = first[inv.ravel()]
             Fw = rep[F]
             ok = (Fw[:, 0] != Fw[:, 1]) & (Fw[:, 1] != Fw[:, 2]) & (Fw[:, 0] != Fw[:, 2])

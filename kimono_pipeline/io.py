@@ -24,6 +24,7 @@ def atomic_path(path):
     os.close(fd)
     try:
         yield Path(tmp)
+        os.chmod(tmp, 0o644)  # mkstemp makes 0600; outputs are ordinary files
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -63,20 +64,17 @@ def write_npz(path, **arrays) -> None:
             np.savez_compressed(f, **arrays)
 
 
-def ply_bytes(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None = None,
-              comment: str = "") -> bytes:
+def ply_bytes(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None = None, comment: str = "") -> bytes:
     """Binary little-endian PLY: float32 xyz, optional uint8 rgb, int32 faces."""
     V = np.asarray(V, dtype="<f4")
     F = np.asarray(F, dtype="<i4")
     header = ["ply", "format binary_little_endian 1.0"]
     if comment:
         header.append(f"comment {comment}")
-    header += [f"element vertex {len(V)}", "property float x", "property float y",
-               "property float z"]
+    header += [f"element vertex {len(V)}", "property float x", "property float y", "property float z"]
     if colors is not None:
         header += ["property uchar red", "property uchar green", "property uchar blue"]
-    header += [f"element face {len(F)}", "property list uchar int vertex_indices",
-               "end_header"]
+    header += [f"element face {len(F)}", "property list uchar int vertex_indices", "end_header"]
     head = ("\n".join(header) + "\n").encode("ascii")
     if colors is not None:
         vdt = np.dtype([("p", "<f4", 3), ("c", "u1", 3)])
@@ -96,8 +94,7 @@ def write_ply(path, V, F, colors=None, comment: str = "") -> None:
     write_bytes(path, ply_bytes(V, F, colors, comment))
 
 
-def write_obj(path, V, F, uv_corners=None, groups=None, group_names=None,
-              comment: str = "") -> None:
+def write_obj(path, V, F, uv_corners=None, groups=None, group_names=None, comment: str = "") -> None:
     """Wavefront OBJ with per-corner ``vt`` and one group per part."""
     lines = [f"# {comment}"] if comment else []
     lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in np.asarray(V)]

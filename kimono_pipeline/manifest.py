@@ -49,8 +49,7 @@ def load_manifest(path) -> list[dict]:
                 rec[k] = float(row[k])
             except (TypeError, ValueError):
                 raise ManifestError(
-                    f"{path}: row {i} (id {rid}), field '{k}': expected a number in cm, "
-                    f"got {row.get(k)!r}"
+                    f"{path}: row {i} (id {rid}), field '{k}': expected a number in cm, got {row.get(k)!r}"
                 ) from None
         err = next(iter(sorted(validator.iter_errors(rec), key=lambda e: list(e.path))), None)
         if err is not None:

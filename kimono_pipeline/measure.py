@@ -21,14 +21,17 @@ def edge_set_length(V: np.ndarray, edges: np.ndarray) -> float:
 
 def dimensions(V: np.ndarray, edge_sets: dict) -> dict:
     """Every dimension of ``edge_sets`` measured on ``V``, cm."""
-    return {
-        name: EDGE_SET_SCALE.get(name, 1.0) * edge_set_length(V, e)
-        for name, e in edge_sets.items()
-    }
+    return {name: EDGE_SET_SCALE.get(name, 1.0) * edge_set_length(V, e) for name, e in edge_sets.items()}
 
 
-def uv_dimensions(uv: np.ndarray, F: np.ndarray, face_part: np.ndarray, probes: dict,
-                  part_left_back: int, collar_overlap: float) -> dict:
+def uv_dimensions(
+    uv: np.ndarray,
+    F: np.ndarray,
+    face_part: np.ndarray,
+    probes: dict,
+    part_left_back: int,
+    collar_overlap: float,
+) -> dict:
     """身丈 and おはしょり from the bolt UV of the left back panel at the centre back.
 
     ``probes`` names the vertices at the bottom of the collar band, the fold
@@ -37,6 +40,7 @@ def uv_dimensions(uv: np.ndarray, F: np.ndarray, face_part: np.ndarray, probes: 
     collar band plus ``collar_overlap`` (cm, the 3D length of the centre back
     hidden under the collar, from the erihaba edge set).
     """
+
     def v_of(vertex):
         faces, corner = np.nonzero(F == vertex)
         ok = face_part[faces] == part_left_back
@@ -138,7 +142,6 @@ def self_intersections(V: np.ndarray, F: np.ndarray) -> int:
     import pymeshlab  # noqa: PLC0415 (heavy; only the checks need it)
 
     ms = pymeshlab.MeshSet()
-    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(V, np.float64),
-                               face_matrix=np.asarray(F, np.int32)))
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(V, np.float64), face_matrix=np.asarray(F, np.int32)))
     ms.compute_selection_by_self_intersections_per_face()
     return int(ms.current_mesh().selected_face_number())

@@ -91,18 +91,25 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
     scene = o3d.t.geometry.RaycastingScene()
     ids = [scene.add_triangles(o3d.core.Tensor(Vs[0]), o3d.core.Tensor(Fs[0]))]
     for mesh, _ in parts:
-        ids.append(scene.add_triangles(o3d.core.Tensor(mesh.vertices.astype(np.float32)),
-                                       o3d.core.Tensor(mesh.faces.astype(np.uint32))))
+        ids.append(
+            scene.add_triangles(
+                o3d.core.Tensor(mesh.vertices.astype(np.float32)),
+                o3d.core.Tensor(mesh.faces.astype(np.uint32)),
+            )
+        )
     part_color = {ids[i + 1]: np.array(c) for i, (_, c) in enumerate(parts)}
     center = np.array([0.0, 0.55 * kimono.info["y_top"], 0.0])
     pcds = []
     n_hits = 0
     for eye in _views(center, s):
         rays = o3d.t.geometry.RaycastingScene.create_rays_pinhole(
-            fov_deg=s.fov_deg, center=o3d.core.Tensor(center.astype(np.float32)),
+            fov_deg=s.fov_deg,
+            center=o3d.core.Tensor(center.astype(np.float32)),
             eye=o3d.core.Tensor(np.asarray(eye, np.float32)),
             up=o3d.core.Tensor(np.array([0, 1, 0], np.float32)),
-            width_px=s.width_px, height_px=s.height_px)
+            width_px=s.width_px,
+            height_px=s.height_px,
+        )
         ans = scene.cast_rays(rays)
         t = ans["t_hit"].numpy().ravel()
         gid = ans["geometry_ids"].numpy().ravel()
@@ -139,7 +146,8 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
         merged += pc
     down = merged.voxel_down_sample(s.voxel)
     mesh, dens = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(
-        down, depth=s.poisson_depth, n_threads=1)
+        down, depth=s.poisson_depth, n_threads=1
+    )
     dens = np.asarray(dens)
     mesh.remove_vertices_by_mask(dens < np.quantile(dens, s.density_quantile))
     tree = o3d.geometry.KDTreeFlann(down)
@@ -165,10 +173,10 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
         g = np.stack(np.meshgrid(np.arange(4), np.arange(4), indexing="ij"), -1).reshape(-1, 2)
         e1, e2 = np.linalg.qr(rng.normal(size=(3, 2)))[0].T
         pts = c0 + 0.6 * (g[:, :1] * e1 + g[:, 1:] * e2) + rng.normal(0, 0.05, (16, 3))
-        quads = np.array([[i * 4 + j, i * 4 + j + 1, (i + 1) * 4 + j + 1]
-                          for i in range(3) for j in range(3)]
-                         + [[i * 4 + j, (i + 1) * 4 + j + 1, (i + 1) * 4 + j]
-                            for i in range(3) for j in range(3)])
+        quads = np.array(
+            [[i * 4 + j, i * 4 + j + 1, (i + 1) * 4 + j + 1] for i in range(3) for j in range(3)]
+            + [[i * 4 + j, (i + 1) * 4 + j + 1, (i + 1) * 4 + j] for i in range(3) for j in range(3)]
+        )
         fr_V.append(pts)
         fr_F.append(quads + base)
         fr_C.append(np.tile(rng.uniform(0.2, 0.8, 3), (16, 1)))
@@ -189,7 +197,11 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
         "translation_mm": t.tolist(),
         "matrix": M.tolist(),
     }
-    stats = {"points": n_hits, "vertices": int(len(V)), "faces": int(len(F)),
-             "fragments": s.fragments, "settings": asdict(s)}
-    return {"V": Vmm, "F": F, "colors": np.round(C * 255).astype(np.uint8), "pose": pose,
-            "stats": stats}
+    stats = {
+        "points": n_hits,
+        "vertices": int(len(V)),
+        "faces": int(len(F)),
+        "fragments": s.fragments,
+        "settings": asdict(s),
+    }
+    return {"V": Vmm, "F": F, "colors": np.round(C * 255).astype(np.uint8), "pose": pose, "stats": stats}

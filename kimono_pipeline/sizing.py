@@ -114,9 +114,7 @@ def _check_body(body: Body) -> None:
 def _pick(formulas: dict, name: str) -> str:
     choice = formulas.get(name, FORMULAS[name][0])
     if choice not in FORMULAS[name]:
-        raise SizingError(
-            f"formula for {name!r} must be one of {list(FORMULAS[name])}, got {choice!r}"
-        )
+        raise SizingError(f"formula for {name!r} must be one of {list(FORMULAS[name])}, got {choice!r}")
     return choice
 
 
@@ -165,9 +163,7 @@ def tailoring_dimensions(
     formulas = dict(formulas or {})
     unknown = set(formulas) - set(FORMULAS)
     if unknown:
-        raise SizingError(
-            f"unknown formula key(s) {sorted(unknown)}; expected keys {list(FORMULAS)}"
-        )
+        raise SizingError(f"unknown formula key(s) {sorted(unknown)}; expected keys {list(FORMULAS)}")
     if not (30.0 <= bolt_width <= 60.0):
         raise SizingError(f"bolt_width={bolt_width:g} cm is outside [30, 60] cm")
     H = float(height)
@@ -179,9 +175,7 @@ def tailoring_dimensions(
     # 着丈, worn length. j-dress, petite: 0.83 H; so-bien: 0.80-0.83 H;
     # kimono-akinai: 長襦袢身丈 (H - 30) + 4.
     kf = _pick(formulas, "kitake")
-    d["kitake"] = {"ratio_083": 0.83 * H, "ratio_080": 0.80 * H, "height_minus_26": H - 26.0}[
-        kf
-    ]
+    d["kitake"] = {"ratio_083": 0.83 * H, "ratio_080": 0.80 * H, "height_minus_26": H - 26.0}[kf]
     # おはしょり分 = 身丈 - 着丈 (kimono-akinai kiso2-1-1: 23-30 cm).
     d["ohashori"] = d["mitake"] - d["kitake"]
     if not 18.0 <= d["ohashori"] <= 36.0:
@@ -191,9 +185,7 @@ def tailoring_dimensions(
         )
     # 裄: measured, else 0.4 H + 2 (kimono-akinai, kurowasai).
     yf = _pick(formulas, "yuki")
-    d["yuki"] = float(yuki) if (yuki is not None and yf == "measured_or_04h_plus_2") else (
-        0.4 * H + 2.0
-    )
+    d["yuki"] = float(yuki) if (yuki is not None and yf == "measured_or_04h_plus_2") else (0.4 * H + 2.0)
     # 袖幅 / 肩幅 split. kimonodaijiten: 袖幅 = 裄/2 + 2.5分; kotaro: 裄/2 + 5分;
     # so-bien: 裄/2 + 3分.
     split = _pick(formulas, "yuki_split")
@@ -237,8 +229,9 @@ def tailoring_dimensions(
     # 褄下 = H/2 (kimono-akinai, kimonoichiba), at most about 83 (kimonoclub).
     tf = _pick(formulas, "tsumashita")
     d["tsumashita"] = min(
-        {"half_height": H / 2.0, "half_height_plus_3": H / 2.0 + 3.0,
-         "half_height_minus_2": H / 2.0 - 2.0}[tf],
+        {"half_height": H / 2.0, "half_height_plus_3": H / 2.0 + 3.0, "half_height_minus_2": H / 2.0 - 2.0}[
+            tf
+        ],
         83.0,
     )
     # 衽下がり 6寸 from 肩山, 5寸5分 below 150 cm tall (kotaro).
@@ -303,3 +296,18 @@ def _max_hip() -> float:
 def max_yuki(bolt_width: float = BOLT_WIDTH) -> float:
     """Largest 裄 a bolt of ``bolt_width`` cm can give, cm."""
     return (bolt_width - SA_SODETSUKE - SA_SODEGUCHI) + (bolt_width - SA_SENUI - SA_WAKI_MIN)
+
+
+def run(body: dict, out_json, *, bolt_width: float = BOLT_WIDTH, formulas: dict | None = None):
+    """Stage ``size_body``: a config body -> its tailoring dimensions JSON (cm)."""
+    from .io import write_json  # noqa: PLC0415
+
+    measures = {
+        k: body[k] for k in ("height", "bust", "waist", "hip", "yuki", "neck") if body.get(k) is not None
+    }
+    try:
+        dims = tailoring_dimensions(**measures, formulas=formulas, bolt_width=bolt_width)
+    except SizingError as exc:
+        raise SizingError(f"body {body.get('name', '?')!r}: {exc}") from None
+    write_json(out_json, {"name": body.get("name"), "unit": "cm", "body": measures, **dims})
+    return dims

@@ -63,3 +63,44 @@ def run(scan_dir, out_json) -> dict:
     summary["sha256"] = hashlib.sha256(ply.read_bytes()).hexdigest()
     write_json(out_json, summary)
     return summary
+
+
+def run_table(summary_jsons, manifest, out_tsv) -> int:
+    """Stage ``summarize_scans``: one TSV row per scan, in manifest order."""
+    import json  # noqa: PLC0415
+
+    from .io import write_text  # noqa: PLC0415
+    from .manifest import load_manifest  # noqa: PLC0415
+
+    rows = {r["id"]: r for r in load_manifest(manifest)}
+    cols = [
+        "id",
+        "role",
+        "vertices",
+        "faces",
+        "components",
+        "small_components",
+        "boundary_edges",
+        "non_manifold_edges",
+        "extent_x_cm",
+        "extent_y_cm",
+        "extent_z_cm",
+    ]
+    lines = ["\t".join(cols)]
+    for p in summary_jsons:
+        s = json.loads(Path(p).read_text())
+        ex = s["extent_cm"]
+        vals = [
+            s["id"],
+            rows[s["id"]]["role"],
+            s["vertices"],
+            s["faces"],
+            s["components"],
+            s["small_components"],
+            s["boundary_edges"],
+            s["non_manifold_edges"],
+            *ex,
+        ]
+        lines.append("\t".join(str(v) for v in vals))
+    write_text(out_tsv, "\n".join(lines) + "\n")
+    return len(lines) - 1

@@ -20,8 +20,7 @@ from .scanner import ScannerSettings, scan
 from .sizing import tailoring_dimensions
 
 #: The base body (JIS 9AR standard) and the ten targets of the shipped library.
-BASE = {"id": "base_9AR", "height": 158.0, "bust": 83.0, "waist": 64.0, "hip": 91.0,
-        "yuki": 65.0}
+BASE = {"id": "base_9AR", "height": 158.0, "bust": 83.0, "waist": 64.0, "hip": 91.0, "yuki": 65.0}
 TARGETS = [
     {"id": "petite_7AP", "height": 148.0, "bust": 80.0, "waist": 61.0, "hip": 87.0, "yuki": 61.0},
     {"id": "S_7AR", "height": 153.0, "bust": 80.0, "waist": 61.0, "hip": 89.0, "yuki": 63.0},
@@ -31,7 +30,7 @@ TARGETS = [
     {"id": "M_wide", "height": 158.0, "bust": 88.0, "waist": 70.0, "hip": 96.0, "yuki": 65.0},
     {"id": "L_11AR", "height": 160.0, "bust": 86.0, "waist": 67.0, "hip": 93.0, "yuki": 66.0},
     {"id": "LL_15AR", "height": 160.0, "bust": 92.0, "waist": 76.0, "hip": 99.0, "yuki": 66.0},
-    {"id": "tall_slim", "height": 166.0, "bust": 80.0, "waist": 62.0, "hip": 88.0, "yuki": 67.0},
+    {"id": "tall_slim", "height": 165.0, "bust": 80.0, "waist": 62.0, "hip": 88.0, "yuki": 66.0},
     {"id": "tall_9AT", "height": 168.0, "bust": 85.0, "waist": 66.0, "hip": 93.0, "yuki": 67.5},
 ]
 BODY_KEYS = ("height", "bust", "waist", "hip", "yuki")
@@ -73,25 +72,46 @@ def write_template(out: Path, kimono: Kimono) -> None:
     for name, e in kimono.edge_sets.items():
         arrays[f"edges_{name}"] = e.astype(np.int64)
     write_npz(out / "template.npz", **arrays)
-    write_obj(out / "template.obj", kimono.V, kimono.F, kimono.uv, kimono.face_part, PART_NAMES,
-              comment="kimono_pipeline base template; units: cm (xyz and bolt UV)")
-    write_json(out / "template.json", {
-        "unit": "cm", "vertices": len(kimono.V), "faces": len(kimono.F),
-        "edge_sets": sorted(kimono.edge_sets), "parts": list(PART_NAMES),
-        "generator_version": __version__,
-    })
+    write_obj(
+        out / "template.obj",
+        kimono.V,
+        kimono.F,
+        kimono.uv,
+        kimono.face_part,
+        PART_NAMES,
+        comment="kimono_pipeline base template; units: cm (xyz and bolt UV)",
+    )
+    write_json(
+        out / "template.json",
+        {
+            "unit": "cm",
+            "vertices": len(kimono.V),
+            "faces": len(kimono.F),
+            "edge_sets": sorted(kimono.edge_sets),
+            "parts": list(PART_NAMES),
+            "generator_version": __version__,
+        },
+    )
 
 
-def run_synth(body: dict, *, seed: int, out, spec: dict | None = None,
-              settings: ScannerSettings | None = None, scan_id: str | None = None) -> dict:
+def run_synth(
+    body: dict,
+    *,
+    seed: int,
+    out,
+    spec: dict | None = None,
+    settings: ScannerSettings | None = None,
+    scan_id: str | None = None,
+) -> dict:
     """Generate, scan and write one scan directory ``out`` (scan.ply, meta.yaml, truth/)."""
     out = Path(out)
     spec = spec or template_spec()
     k = kimono_for(body, spec)
     s = settings or ScannerSettings()
     r = scan(k, body, seed=seed, settings=s)
-    write_ply(out / "scan.ply", r["V"], r["F"], r["colors"],
-              comment="kimono_pipeline virtual scan; units: mm")
+    write_ply(
+        out / "scan.ply", r["V"], r["F"], r["colors"], comment="kimono_pipeline virtual scan; units: mm"
+    )
     meta = {
         "id": scan_id or out.name,
         "units": "mm",
@@ -107,16 +127,28 @@ def run_synth(body: dict, *, seed: int, out, spec: dict | None = None,
     }
     write_text(out / "meta.yaml", _yaml(meta))
     truth = out / "truth"
-    write_ply(truth / "kimono_surface.ply", k.V, k.F,
-              comment="true kimono surface, template topology; units: cm, template frame")
+    write_ply(
+        truth / "kimono_surface.ply",
+        k.V,
+        k.F,
+        comment="true kimono surface, template topology; units: cm, template frame",
+    )
     write_npy(truth / "correspondence.npy", k.V.astype(np.float32))
     write_npy(truth / "uv_corners.npy", k.uv.astype(np.float32))
-    write_json(truth / "dimensions.json", {"unit": "cm", **{
-        key: v for key, v in k.dims.items() if isinstance(v, float) and not isinstance(v, bool)
-    }})
+    write_json(
+        truth / "dimensions.json",
+        {
+            "unit": "cm",
+            **{key: v for key, v in k.dims.items() if isinstance(v, float) and not isinstance(v, bool)},
+        },
+    )
     write_json(truth / "pose.json", r["pose"])
-    return {"id": meta["id"], "vertices": r["stats"]["vertices"], "faces": r["stats"]["faces"],
-            "bytes": (out / "scan.ply").stat().st_size}
+    return {
+        "id": meta["id"],
+        "vertices": r["stats"]["vertices"],
+        "faces": r["stats"]["faces"],
+        "bytes": (out / "scan.ply").stat().st_size,
+    }
 
 
 def _yaml(obj, indent=0) -> str:
@@ -149,9 +181,11 @@ def make_raw_scans(out) -> list[dict]:
         seed = 1000 + i
         rep = run_synth(body, seed=seed, out=out / body["id"], spec=spec, scan_id=body["id"])
         report.append(rep)
-        rows.append([body["id"], role] + [f"{body[k]:g}" for k in BODY_KEYS]
-                    + [f"synthetic:kimono_pipeline {__version__} seed={seed}"])
+        rows.append(
+            [body["id"], role]
+            + [f"{body[k]:g}" for k in BODY_KEYS]
+            + [f"synthetic:kimono_pipeline {__version__} seed={seed}"]
+        )
     header = ["id", "role", *BODY_KEYS, "source"]
-    write_text(out / "manifest.tsv",
-               "\n".join("\t".join(r) for r in [header, *rows]) + "\n")
+    write_text(out / "manifest.tsv", "\n".join("\t".join(r) for r in [header, *rows]) + "\n")
     return report

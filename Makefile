@@ -1,0 +1,37 @@
+# Set-up and the two entry points. `make run` and `make test` work on a fresh
+# machine: they install the apt packages open3d needs, make .venv and install the
+# pinned packages (requirements.lock) and this package.
+PY ?= python3
+VENV := .venv
+APT_PACKAGES := libusb-1.0-0 libgomp1
+
+.PHONY: setup run test lint raw-scans clean
+
+$(VENV)/.installed: requirements.lock pyproject.toml
+	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing apt packages:$$missing"; \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq $$missing; \
+	fi
+	$(PY) -m venv $(VENV)
+	$(VENV)/bin/pip install -q --upgrade pip
+	$(VENV)/bin/pip install -q -r requirements.lock
+	$(VENV)/bin/pip install -q --no-deps -e .
+	touch $@
+
+setup: $(VENV)/.installed
+
+run: setup
+	$(VENV)/bin/snakemake --cores 2
+
+test: setup
+	$(VENV)/bin/ruff check kimono_pipeline tests workflow/scripts
+	$(VENV)/bin/ruff format --check kimono_pipeline tests workflow/scripts
+	$(VENV)/bin/python -m pytest -q
+
+raw-scans: setup
+	$(VENV)/bin/kimono-pipeline make-raw-scans --out raw_scans
+
+clean:
+	rm -rf results logs .snakemake benchmarks/rule_benchmarks

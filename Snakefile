@@ -1,0 +1,18 @@
+# kimono_pipeline workflow: includes and the final targets only.
+from snakemake.utils import min_version
+
+min_version("9.20")
+
+
+configfile: "config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/scans.smk"
+include: "workflow/rules/bodies.smk"
+
+
+rule all:
+    input:
+        "results/summarize_scans/summary.tsv",
+        expand("results/size_body/{body}.json", body=BODY_NAMES),

@@ -1,0 +1,17 @@
+# kimono_pipeline configuration. Lengths in cm.
+manifest: raw_scans/manifest.tsv
+template: raw_scans/template
+base_scan: base_9AR
+
+sizing:
+  bolt_width: 37.88          # 1尺 narrow bolt (反物)
+  formulas: {}               # e.g. {kitake: ratio_080, sodetake: ratio_03}; see kimono_pipeline.sizing.FORMULAS
+
+# Bodies to fit (issue: fitting). Measurements of the wearer, cm.
+bodies:
+  - {name: petite, height: 148, bust: 79, waist: 60, hip: 86, yuki: 61}
+  - {name: S, height: 153, bust: 80, waist: 61, hip: 89, yuki: 63}
+  - {name: M_standard, height: 158, bust: 83, waist: 64, hip: 91, yuki: 65}
+  - {name: L, height: 160, bust: 86, waist: 67, hip: 93, yuki: 66}
+  - {name: LL, height: 160, bust: 90, waist: 74, hip: 97, yuki: 66}
+  - {name: tall, height: 167, bust: 84, waist: 65, hip: 92, yuki: 67}

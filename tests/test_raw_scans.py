@@ -1,0 +1,70 @@
+"""The shipped raw_scans against their own ground truth."""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+import yaml
+
+from kimono_pipeline.manifest import load_manifest
+from tests.conftest import RAW
+
+ROWS = load_manifest(RAW / "manifest.tsv")
+IDS = [r["id"] for r in ROWS]
+
+
+def test_targets_vary_each_measurement_in_both_directions_and_not_all_together():
+    base = next(r for r in ROWS if r["role"] == "base")
+    targets = [r for r in ROWS if r["role"] == "target"]
+    assert len(targets) == 10
+    for key, lo, hi in (("height", 148, 168), ("hip", 86, 99), ("bust", 78, 92)):
+        vals = [t[key] for t in targets]
+        assert min(vals) <= lo and max(vals) >= hi, key
+        assert any(v < base[key] for v in vals) and any(v > base[key] for v in vals), key
+    yk = [t["yuki"] for t in targets]
+    assert min(yk) <= 61 and max(yk) > base["yuki"]
+    # not all together: some target is taller but not wider at the hip
+    assert any(t["height"] > base["height"] and t["hip"] <= base["hip"] for t in targets)
+
+
+@pytest.mark.parametrize("scan_id", IDS)
+def test_scan_is_small_in_mm_and_has_its_truth(scan_id):
+    d = RAW / scan_id
+    assert (d / "scan.ply").stat().st_size <= 3_000_000
+    meta = yaml.safe_load((d / "meta.yaml").read_text())
+    assert meta["units"] == "mm"
+    m = trimesh.load(d / "scan.ply", process=False)
+    assert 50_000 <= len(m.vertices) <= 150_000
+    ext = m.bounds[1] - m.bounds[0]
+    assert 1_200 < ext.max() < 2_000  # a 1.3-1.7 m garment in millimetres
+    corr = np.load(d / "truth" / "correspondence.npy")
+    with np.load(RAW / "template" / "template.npz") as t:
+        assert corr.shape == t["V"].shape
+        assert np.load(d / "truth" / "uv_corners.npy").shape == t["uv_corners"].shape
+    dims = json.loads((d / "truth" / "dimensions.json").read_text())
+    assert dims["unit"] == "cm" and dims["kitake"] > 100
+
+
+def test_scan_surface_matches_the_posed_truth_within_noise():
+    import open3d as o3d
+
+    d = RAW / IDS[0]
+    pose = json.loads((d / "truth" / "pose.json").read_text())
+    M = np.array(pose["matrix"])
+    truth = trimesh.load(d / "truth" / "kimono_surface.ply", process=False)
+    Vt = truth.vertices @ M[:3, :3].T + M[:3, 3]
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(
+        o3d.core.Tensor(Vt.astype(np.float32)), o3d.core.Tensor(np.asarray(truth.faces, np.uint32))
+    )
+    scan = trimesh.load(d / "scan.ply", process=False)
+    dist = scene.compute_distance(o3d.core.Tensor(np.asarray(scan.vertices, np.float32))).numpy()
+    # the garment part of the scan (the mannequin parts and fragments are farther)
+    near = dist[dist < 20.0]
+    assert near.size > 0.7 * dist.size
+    assert np.median(near) < 1.5  # mm: ~1 mm noise, Poisson smoothing
+    # the pose is a similarity with the mm scale and a small tilt
+    R = np.array(pose["rotation"])
+    assert np.allclose(R @ R.T, np.eye(3), atol=1e-9)
+    assert pose["scale"] == 10.0 and R[1, 1] > np.cos(np.radians(5.01))

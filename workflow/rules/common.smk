@@ -1,0 +1,36 @@
+# Sheet loading, validation and input functions. The package does the checks so
+# the workflow and the CLI give the same messages (file, row, field).
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(workflow.basedir)))
+
+from kimono_pipeline.manifest import validate_config, load_manifest  # noqa: E402
+
+validate_config(config, "config.yaml")
+SCANS = load_manifest(config["manifest"])
+SCAN_IDS = [row["id"] for row in SCANS]
+if config["base_scan"] not in SCAN_IDS:
+    raise ValueError(
+        f"config.yaml: key 'base_scan': {config['base_scan']!r} is not an id of {config['manifest']}"
+    )
+BODY_NAMES = [b["name"] for b in config["bodies"]]
+RAW = str(Path(config["manifest"]).parent)
+# the package's own sources are inputs, so code changes rerun what they affect
+PACKAGE = sorted(str(p) for p in Path(workflow.basedir, "kimono_pipeline").glob("*.py"))
+
+
+wildcard_constraints:
+    scan="|".join(SCAN_IDS),
+    body="|".join(BODY_NAMES),
+
+
+def scan_files(wildcards):
+    return {
+        "ply": f"{RAW}/{wildcards.scan}/scan.ply",
+        "meta": f"{RAW}/{wildcards.scan}/meta.yaml",
+    }
+
+
+def body_params(wildcards):
+    return next(b for b in config["bodies"] if b["name"] == wildcards.body)
