@@ -1,0 +1,15 @@
+id: "petite_7AP"
+units: "mm"
+body_cm:
+  height: 148.0
+  bust: 80.0
+  waist: 61.0
+  hip: 87.0
+  yuki: 61.0
+scanner:
+  kind: "virtual (kimono_pipeline.scanner)"
+  views: 16
+  noise_mm: 1.0
+  poisson_depth: 8
+  seed: 1001
+generator_version: "0.1.0"
