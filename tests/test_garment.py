@@ -68,13 +68,18 @@ def test_surface_is_an_oriented_edge_manifold_without_self_intersection(seven_ki
     assert self_intersections(k.V, k.F) == 0
 
 
-@pytest.mark.xfail(strict=True, reason="6 bowtie vertices where the collar bands meet the fold")
+@pytest.mark.xfail(
+    strict=True, reason="6 bowtie vertices at the armhole top and bottom, where the furi meets the 身八つ口"
+)
 def test_every_vertex_is_manifold(seven_kimono):
     for k in seven_kimono:
         assert manifold_report(k.F, len(k.V))["vertices_with_many_boundary_edges"] == 0
 
 
-@pytest.mark.xfail(strict=True, reason="roof (shoulders) shear: 82-85% of the area in range")
+@pytest.mark.xfail(
+    strict=True,
+    reason="shoulder-flap shear: 82-85% of the area in range; 17 flipped collar faces at the neck",
+)
 def test_cloth_barely_stretches(seven_kimono):
     for k in seven_kimono:
         r = stretch_report(k.V, k.F, k.uv)
