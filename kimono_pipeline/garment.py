@@ -565,20 +565,6 @@ def _fold_polyline(G: _Geometry, dip: float | None = None):
     return xs, ys, S2
 
 
-def _mirror(P, back: bool):
-    P = np.array(P, float, copy=True)
-    P[..., 0] *= -1.0
-    if back:
-        P[..., 2] *= -1.0
-    return P
-
-
-def _with_z(P, sign):
-    P = np.array(P, float, copy=True)
-    P[..., 2] *= sign
-    return P
-
-
 def _corner_remap(a, b, a_max, st, r):
     """Pull the outer columns in along the rounded corner (袖丸み) near the bottom."""
     a, bb = np.broadcast_arrays(np.asarray(a, float), np.abs(np.asarray(b, float)))

@@ -12,6 +12,15 @@ def _write(tmp_path, text):
     return p
 
 
+def _with_cell(line_no, col, value):
+    """The shipped manifest with one cell replaced (line_no 0 is the header)."""
+    lines = GOOD.splitlines()
+    cells = lines[line_no].split("\t")
+    cells[col] = value
+    lines[line_no] = "\t".join(cells)
+    return "\n".join(lines) + "\n"
+
+
 def test_shipped_manifest_and_config_validate():
     rows = load_manifest(ROOT / "raw_scans" / "manifest.tsv")
     assert len(rows) == 11
@@ -20,25 +29,15 @@ def test_shipped_manifest_and_config_validate():
 
 
 def test_bad_number_names_row_and_field(tmp_path):
-    lines = GOOD.splitlines()
-    cells = lines[3].split("\t")
-    cells[3] = "ninety"  # bust
-    lines[3] = "\t".join(cells)
     with pytest.raises(ManifestError, match=r"row 4 .*field 'bust': expected a number"):
-        load_manifest(_write(tmp_path, "\n".join(lines) + "\n"))
+        load_manifest(_write(tmp_path, _with_cell(3, 3, "ninety")))
 
 
 def test_out_of_range_and_bad_role_name_the_field(tmp_path):
-    lines = GOOD.splitlines()
-    cells = lines[2].split("\t")
-    cells[2] = "300"  # height
-    lines[2] = "\t".join(cells)
     with pytest.raises(ManifestError, match=r"row 3 .*field 'height'"):
-        load_manifest(_write(tmp_path, "\n".join(lines) + "\n"))
-    lines = GOOD.splitlines()
-    lines[2] = lines[2].replace("target", "maybe")
+        load_manifest(_write(tmp_path, _with_cell(2, 2, "300")))
     with pytest.raises(ManifestError, match=r"row 3 .*field 'role'"):
-        load_manifest(_write(tmp_path, "\n".join(lines) + "\n"))
+        load_manifest(_write(tmp_path, _with_cell(2, 1, "maybe")))
 
 
 def test_duplicate_ids_and_missing_base(tmp_path):

@@ -69,52 +69,21 @@ def test_wide_bolt_serves_a_wide_hip_and_is_flagged():
     assert 2 * d["ushirohaba"] + d["maehaba"] + d["okumihaba"] == pytest.approx(107.0)
 
 
+def _sizing_cli(*args):
+    cmd = [sys.executable, "-m", "kimono_pipeline.cli", "sizing", "--height", "158"]
+    cmd += ["--bust", "83", "--waist", "64", *args]
+    return subprocess.run(cmd, capture_output=True, text=True)
+
+
 def test_cli_prints_every_dimension_as_json():
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "kimono_pipeline.cli",
-            "sizing",
-            "--height",
-            "158",
-            "--bust",
-            "83",
-            "--waist",
-            "64",
-            "--hip",
-            "91",
-            "--yuki",
-            "65",
-            "--json",
-        ],
-        check=True,
-        capture_output=True,
-        text=True,
-    ).stdout
-    d = json.loads(out)
+    r = _sizing_cli("--hip", "91", "--yuki", "65", "--json")
+    assert r.returncode == 0, r.stderr
+    d = json.loads(r.stdout)
     assert set(DIMENSION_NAMES) <= set(d)
     assert d["kitake"] == pytest.approx(131.14)
 
 
 def test_cli_bad_body_exits_non_zero_with_a_message():
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "kimono_pipeline.cli",
-            "sizing",
-            "--height",
-            "158",
-            "--bust",
-            "83",
-            "--waist",
-            "64",
-            "--hip",
-            "140",
-        ],
-        capture_output=True,
-        text=True,
-    )
+    r = _sizing_cli("--hip", "140")
     assert r.returncode == 2
     assert "hip=140" in r.stderr
