@@ -68,3 +68,27 @@ def test_scan_surface_matches_the_posed_truth_within_noise():
     R = np.array(pose["rotation"])
     assert np.allclose(R @ R.T, np.eye(3), atol=1e-9)
     assert pose["scale"] == 10.0 and R[1, 1] > np.cos(np.radians(5.01))
+
+
+def test_shipped_files_are_what_the_generator_makes(tmp_path):
+    """`kimono-pipeline make-raw-scans` regenerates the shipped files byte-identically
+    (checked here for the template and the base scan; the command does all 11)."""
+    from kimono_pipeline.garment import build_kimono, make_spec
+    from kimono_pipeline.synth import BASE, TEMPLATE_EDGE, base_dims, run_synth, write_template
+
+    d = base_dims()
+    k = build_kimono(d, spec=make_spec(d, edge=TEMPLATE_EDGE))
+    write_template(tmp_path / "template", k)
+    for name in ("template.npz", "template.obj", "template.json"):
+        assert (tmp_path / "template" / name).read_bytes() == (RAW / "template" / name).read_bytes()
+    run_synth(BASE, seed=1000, out=tmp_path / BASE["id"], spec=k.spec, scan_id=BASE["id"])
+    for rel in (
+        "scan.ply",
+        "meta.yaml",
+        "truth/correspondence.npy",
+        "truth/uv_corners.npy",
+        "truth/pose.json",
+        "truth/dimensions.json",
+        "truth/kimono_surface.ply",
+    ):
+        assert (tmp_path / BASE["id"] / rel).read_bytes() == (RAW / BASE["id"] / rel).read_bytes(), rel
