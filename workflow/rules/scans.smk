@@ -18,6 +18,7 @@ rule summarize_scans:
     input:
         summaries=expand("results/summarize_scan/{scan}.json", scan=SCAN_IDS),
         manifest=config["manifest"],
+        code=PACKAGE,
     output:
         "results/summarize_scans/summary.tsv",
     log:
