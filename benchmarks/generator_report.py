@@ -7,13 +7,11 @@ import time
 
 import numpy as np
 
-from kimono_pipeline.bolt import PART_ID
 from kimono_pipeline.measure import (
-    dimensions,
+    kimono_dimensions,
     manifold_report,
     self_intersections,
     stretch_report,
-    uv_dimensions,
 )
 from kimono_pipeline.synth import BASE, TARGETS, kimono_for, template_spec
 
@@ -24,17 +22,14 @@ for body in [BASE, *TARGETS]:
     t0 = time.perf_counter()
     k = kimono_for(body, spec)
     dt = time.perf_counter() - t0
-    m = dimensions(k.V, k.edge_sets)
-    m.update(
-        uv_dimensions(k.uv, k.F, k.face_part, k.info["uv_probes"], PART_ID["migoro_L"], m["erihaba"] / 2)
-    )
+    m = kimono_dimensions(k.V, k.F, k.uv, k.face_part, k.edge_sets, k.info["uv_probes"])
     err = {n: 100 * (v / k.dims[n] - 1) for n, v in m.items()}
-    worst = max((abs(e), n) for n, e in err.items() if n != "kurikoshi")
+    worst = max((abs(e), n) for n, e in err.items())
     st = stretch_report(k.V, k.F, k.uv)
     mr = manifold_report(k.F, len(k.V))
     print(
         f"{body['id']:12s} V={len(k.V)} build={dt:.2f}s worst_dim={worst[1]} {worst[0]:.3f}% "
-        f"kurikoshi={err['kurikoshi']:+.1f}% stretch_in_[0.9,1.1]={st['area_fraction_in_range']:.3f} "
+        f"stretch_in_[0.9,1.1]={st['area_fraction_in_range']:.3f} "
         f"flipped={st['flipped']} nm_edges={mr['non_manifold_edges']} "
         f"bowtie_vertices={mr['vertices_with_many_boundary_edges']} self_int={self_intersections(k.V, k.F)}"
     )

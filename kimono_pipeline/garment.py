@@ -55,14 +55,14 @@ class Pose:
     """Mannequin pose and cloth drape parameters (angles in degrees, lengths cm)."""
 
     arm_angle: float = 10.0  # arm below horizontal
-    shoulder_slope: float = 14.0
+    shoulder_slope: float = 10.0
     neck_plateau: float = 7.0  # half-width of the flat top of the fold at the neck
     arm_gap: float = 4.4  # half-thickness of the sleeve near the armhole
     cuff_gap: float = 3.2  # half-thickness of the sleeve at the cuff
     ohashori_step: float = 0.45  # how far the fold edge stands out, cm
     skirt_inset: float = 0.35  # how far the skirt tucks in under the fold
     max_shear: float = 9.0  # largest shear of the fronts (the wrap), degrees
-    emon_dip: float = 6.0  # how far the back neckline is pulled down (衣紋), cm
+    emon_dip: float = 0.0  # least pull-down of the back neckline (衣紋), cm
 
 
 @dataclass
@@ -103,31 +103,48 @@ class Kimono:
 #: Depth / width of the cloth's horizontal section (a padded dress form is a
 #: near-elliptic cylinder; AIST 97-98 hip depth / breadth of young women ~0.72).
 SECTION_ASPECT = 0.72
+#: Section exponent at the hem (ellipse) and at the 身八つ口 bottom (rounded box).
+SECTION_P_HIP = 2.0
+SECTION_P_CHEST = 3.0
 
 
 class _Section:
-    """Ellipse of aspect :data:`SECTION_ASPECT` parametrised by arc length.
+    """Superellipse ``|x/a|^p + |z/(k a)|^p = 1`` (k = :data:`SECTION_ASPECT`) by arc length.
 
-    Arc position ``q`` runs from the back centre toward the wearer's left (+x),
-    round the front and back along the right side; ``a`` is the half-width.
+    ``p = 2`` is an ellipse (the hips); larger ``p`` is a rounded box, a flat
+    back and front (a kimono hangs flat from the shoulders). Arc position ``q``
+    runs from the back centre toward the wearer's left (+x), round the front and
+    back along the right side; ``a`` is the half-width.
     """
 
-    def __init__(self, n: int = 20001):
+    def __init__(self, exponents=None, n: int = 8001):
+        exponents = np.linspace(2.0, 4.0, 21) if exponents is None else exponents
         th = np.linspace(-np.pi / 2, 1.5 * np.pi, n)
-        xy = np.stack([np.cos(th), SECTION_ASPECT * np.sin(th)], 1)
-        self.xy = xy
-        self.s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
-        self.perimeter = self.s[-1]  # of the unit-half-width ellipse
+        c, s = np.cos(th), np.sin(th)
+        self.p = np.asarray(exponents)
+        self.xy, self.s = [], []
+        for p in self.p:
+            xy = np.stack(
+                [np.sign(c) * np.abs(c) ** (2 / p), SECTION_ASPECT * np.sign(s) * np.abs(s) ** (2 / p)], 1
+            )
+            self.xy.append(xy)
+            self.s.append(np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))]))
+        self.perimeter = np.array([s_[-1] for s_ in self.s])
 
-    def points(self, q, girth):
+    def points(self, q, girth, p=2.0):
         """(..., 2) (x, z) at arc positions ``q`` on sections of the given girth."""
-        q = np.asarray(q, float)
-        girth = np.asarray(girth, float)
-        a = girth / self.perimeter
-        qq = np.mod(q / a, self.perimeter)
-        x = np.interp(qq, self.s, self.xy[:, 0]) * a
-        z = np.interp(qq, self.s, self.xy[:, 1]) * a
-        return np.stack([x, z], -1)
+        q, girth, p = np.broadcast_arrays(
+            np.asarray(q, float), np.asarray(girth, float), np.asarray(p, float)
+        )
+        out = np.empty(q.shape + (2,))
+        idx = np.clip(np.rint((p - self.p[0]) / (self.p[1] - self.p[0])).astype(int), 0, len(self.p) - 1)
+        for k in np.unique(idx):
+            m = idx == k
+            a = girth[m] / self.perimeter[k]
+            qq = np.mod(q[m] / a, self.perimeter[k])
+            out[m, 0] = np.interp(qq, self.s[k], self.xy[k][:, 0]) * a
+            out[m, 1] = np.interp(qq, self.s[k], self.xy[k][:, 1]) * a
+        return out
 
 
 _SECTION = _Section()
@@ -161,6 +178,10 @@ def _resample(P, s_new):
 
 #: How much the flap leaves the fold horizontally (1) or straight toward the torso (0).
 TOP_TANGENT_MIX = 0.6
+#: Row fraction from each side over which the flap blends into the armhole edge.
+SIDE_BLEND = 0.45
+#: Row fractions from each side over which the shoulder-blade bulge fades in.
+BULGE_SIDE = (0.04, 0.16)
 
 
 class _RoofHalf:
@@ -181,7 +202,10 @@ class _RoofHalf:
         T0 = np.tile([0.0, 0.0, sign], (K, 1)) * TOP_TANGENT_MIX + toward * (1 - TOP_TANGENT_MIX)
         T0 /= np.linalg.norm(T0, axis=1, keepdims=True)
         T1 = np.tile([0.0, -1.0, 0.0], (K, 1))
-        tau = np.linspace(0.0, 1.0, 801)
+        tau = np.linspace(0.0, 1.0, 301)
+        # the cubic is linear in the tangent magnitude m: H = H_a + m H_b
+        H_a = _hermite(top, 0 * T0, bottom, 0 * T1, np.zeros(K), tau)
+        H_b = _hermite(0 * top, T0, 0 * bottom, T1, np.ones(K), tau)
         chord = np.linalg.norm(bottom - top, axis=1)
         if sign < 0 and chord[K // 2] >= 0.995 * length:
             raise GarmentError(
@@ -194,12 +218,12 @@ class _RoofHalf:
         self.stretch = col_len / length
         lo = np.zeros(K)
         hi = np.full(K, 4.0 * col_len.max())
-        for _ in range(60):
+        for _ in range(45):
             mid = 0.5 * (lo + hi)
-            long_ = _polyline_length(_hermite(top, T0, bottom, T1, mid, tau)) > col_len
+            long_ = _polyline_length(H_a + mid[:, None, None] * H_b) > col_len
             hi = np.where(long_, mid, hi)
             lo = np.where(long_, lo, mid)
-        H = _hermite(top, T0, bottom, T1, 0.5 * (lo + hi), tau)
+        H = H_a + (0.5 * (lo + hi))[:, None, None] * H_b
         # resample every column at the same *fractions* of its length
         frac = np.linspace(0.0, 1.0, n_s)
         cols = np.empty((K, n_s, 3))
@@ -207,15 +231,17 @@ class _RoofHalf:
             cols[k], _ = _resample(H[k : k + 1], frac * col_len[k])
         s = frac * length
         u = np.linspace(0.0, 1.0, K)
-        wR = np.clip(1.0 - u / 0.3, 0.0, None) ** 2
+        x = np.clip(u / SIDE_BLEND, 0.0, 1.0)
+        wR = 1.0 - x * x * (3.0 - 2.0 * x)  # smooth: the rows leave the edge tangentially
         wL = wR[::-1]
         dR = side_R[None, :, :] - cols[0][None]
         dL = side_L[None, :, :] - cols[-1][None]
         cols = cols + wR[:, None, None] * dR + wL[:, None, None] * dL
         self.s = s
+        self.sign = sign
         self.rows = np.transpose(cols, (1, 0, 2))  # (n_s, K, 3), rows at worn drop s
 
-    def at(self, sig, L, drop):
+    def at(self, sig, L, drop, core=0.0):
         """Points ``sig`` (rows, k) cm along half-rows of cloth width ``L`` (rows,).
 
         Each row is the interpolated flap row bulged outward over the shoulder
@@ -226,17 +252,25 @@ class _RoofHalf:
         drop = np.asarray(drop, float)
         out = np.empty(sig.shape + (3,))
         u = np.linspace(0.0, 1.0, self.rows.shape[1])
-        prof = np.sin(2.0 * np.pi * u) ** 2
+        # no bulge at the centre back, nor near the sides where the flap turns round
+        side = np.clip((np.minimum(u, 1.0 - u) - BULGE_SIDE[0]) / (BULGE_SIDE[1] - BULGE_SIDE[0]), 0, 1)
+        prof = np.sin(2.0 * np.pi * u) ** 2 * side * side * (3.0 - 2.0 * side)
         for i in range(sig.shape[0]):
             j = np.interp(drop[i], self.s, np.arange(len(self.s)))
             j0 = int(np.clip(np.floor(j), 0, len(self.s) - 2))
             w = j - j0
             row = (1 - w) * self.rows[j0] + w * self.rows[j0 + 1]
-            radial = np.stack([row[:, 0], np.zeros(len(row)), row[:, 2]], 1)
-            radial /= np.maximum(np.linalg.norm(radial, axis=1, keepdims=True), 1e-9)
-            bul = prof[:, None] * radial
-            lo, hi = -10.0, 40.0
-            for _ in range(50):
+            # bulge along the flap's normal (outward: up over the shoulder, back or front)
+            tu = np.gradient(row, axis=0)
+            ts = self.rows[j0 + 1] - self.rows[j0]
+            nrm = np.cross(tu, ts)
+            nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+            nrm *= np.where(nrm @ np.array([0.0, 0.5, self.sign]) < 0, -1.0, 1.0)[:, None]
+            bul = prof[:, None] * nrm
+            lo, hi = 0.0, 40.0
+            if drop[i] <= 0.0 or _polyline_length(row) >= L[i]:
+                hi = 0.0  # the fold itself, or too long already: no bulge, scale below
+            for _ in range(50 if hi > 0 else 0):
                 mid = 0.5 * (lo + hi)
                 if _polyline_length(row + mid * bul) > L[i]:
                     hi = mid
@@ -245,7 +279,16 @@ class _RoofHalf:
             row = row + 0.5 * (lo + hi) * bul
             seg = np.linalg.norm(np.diff(row, axis=0), axis=1)
             cs = np.concatenate([[0.0], np.cumsum(seg)])
-            q = sig[i] - 0.5 * L[i] + 0.5 * cs[-1]
+            # exact arc length from the centre across the neck (the collar seam), the
+            # rest scaled so the row ends on its side points
+            half, half3d = 0.5 * L[i], 0.5 * cs[-1]
+            inner = min(core, 0.45 * L[i])
+            r = sig[i] - half
+            q = half3d + np.where(
+                np.abs(r) <= inner,
+                r,
+                np.sign(r) * (inner + (np.abs(r) - inner) * (half3d - inner) / (half - inner)),
+            )
             for k in range(3):
                 out[i, :, k] = np.interp(q, cs, row[:, k])
         return out
@@ -619,12 +662,17 @@ def build_kimono(dims: dict, *, spec: dict | None = None, pose: Pose | None = No
     # ---- torso sections and the side seam at the 身八つ口 bottom -------------
     t_sb = keys["sb"]
     girth_sb = float(G.L_b(t_sb) + G.L_f(t_sb))
-    seam = _SECTION.points(0.5 * G.L_b(t_sb), girth_sb)  # left side seam (x, z)
+
+    def p_of(t):
+        f = np.clip((np.asarray(t, float) - keys["oh"]) / (t_sb - keys["oh"]), 0.0, 1.0)
+        return SECTION_P_HIP + (SECTION_P_CHEST - SECTION_P_HIP) * f
+
+    seam = _SECTION.points(0.5 * G.L_b(t_sb), girth_sb, p_of(t_sb))  # left side seam (x, z)
     x_s, z_s = float(seam[0]), float(seam[1])
 
     miya = g["miyatsuguchi"]
     Lcol = G.t_fold - t_sb
-    z_bc = float(_SECTION.points(0.0, girth_sb)[1])  # centre back of the torso
+    z_bc = float(_SECTION.points(0.0, girth_sb, p_of(t_sb))[1])  # centre back of the torso
     # the collar is pulled back (衣紋) as far as the centre back needs to reach
     # the torso within the flap's length: at least pose.emon_dip
     for dip in np.arange(pose.emon_dip, 0.9 * G.e, 0.25):
@@ -636,7 +684,7 @@ def build_kimono(dims: dict, *, spec: dict | None = None, pose: Pose | None = No
         if dxz2 >= miya**2:
             raise GarmentError("the 身八つ口 cannot reach the torso from the armhole")
         y_sb = float(A_ab[1] - np.sqrt(miya**2 - dxz2))
-        if np.hypot(ys[0] - y_sb, z_s - z_bc) < 0.993 * Lcol:
+        if np.hypot(ys[0] - y_sb, z_s - z_bc) < CHORD_LIMIT * Lcol:
             break
     else:
         raise GarmentError("the back flap cannot reach the torso even with the collar pulled back")
@@ -646,12 +694,12 @@ def build_kimono(dims: dict, *, spec: dict | None = None, pose: Pose | None = No
         return y_sb - (t_sb - np.asarray(t, float))
 
     def torso(q, t, girth):
-        xz = _SECTION.points(q, girth)
+        xz = _SECTION.points(q, girth, p_of(np.broadcast_to(t, np.shape(q))))
         y = np.broadcast_to(y_of(t), xz.shape[:-1])
         return np.stack([xz[..., 0], y, xz[..., 1]], -1)
 
     # ---- the roof: fold, armholes, 身八つ口 ---------------------------------
-    K = 241
+    K = 961
     fold_x = np.linspace(-S2[0], S2[0], 4001)
     fold_y = np.interp(np.abs(fold_x), xs, ys)
     fold_P = np.stack([fold_x, fold_y, np.full_like(fold_x, z_s)], 1)
@@ -659,13 +707,15 @@ def build_kimono(dims: dict, *, spec: dict | None = None, pose: Pose | None = No
     (top,), _ = _resample(fold_P[None], np.linspace(0.0, fold_len, K))
     s_col = np.linspace(0.0, Lcol, 361)
 
-    def side_curve(sign_z):
-        out = np.empty((len(s_col), 3))
-        arm = s_col <= g["sodetsuke"]
-        out[arm] = sleeve.point(np.zeros(arm.sum()), sign_z * s_col[arm])
+    def side_curve(sign_z, drops=None):
+        """Left armhole + 身八つ口 edge at ``drops`` below the fold (front layer: +1)."""
+        drops = s_col if drops is None else np.asarray(drops, float)
+        out = np.empty((len(drops), 3))
+        arm = drops <= g["sodetsuke"]
+        out[arm] = sleeve.point(np.zeros(arm.sum()), sign_z * drops[arm])
         A = sleeve.point(np.array(0.0), np.array(sign_z * g["sodetsuke"]))
         P_sb = np.array([x_s, y_sb, z_s])
-        f = (s_col[~arm] - g["sodetsuke"]) / miya
+        f = (drops[~arm] - g["sodetsuke"]) / miya
         out[~arm] = A + (P_sb - A) * f[:, None]
         return out
 
@@ -693,7 +743,12 @@ def build_kimono(dims: dict, *, spec: dict | None = None, pose: Pose | None = No
             out[low] = torso(q, t[low][:, None], girth[low][:, None])
         hi = ~low
         if hi.any():
-            out[hi] = roofs[half].at(sig[hi], Lh[hi], G.t_fold - t[hi])
+            drops = G.t_fold - t[hi]
+            out[hi] = roofs[half].at(sig[hi], Lh[hi], drops, core=G.e + G.c + 1.0)
+            # the row ends exactly on the armhole / 身八つ口 (shared with the sleeve)
+            edge = side_curve(-1.0 if half == "back" else 1.0, drops)
+            out[hi, -1] = edge
+            out[hi, 0] = edge * np.array([-1.0, 1.0, 1.0])
         return out + shift
 
     def skirt_pos(half, sig, t):
@@ -745,18 +800,20 @@ def build_kimono(dims: dict, *, spec: dict | None = None, pose: Pose | None = No
     Lb = G.L_b(t_up)
     sc = 0.5 * Lb
     cols_ub = np.stack([0 * t_up, sc - G.e - G.c, sc - G.e, sc, sc + G.e, sc + G.e + G.c, Lb])
-    # the 共衿 covers the 上前's collar down to where the fronts cross
-    i_cb, i_nk, i_tm = (_ROW_ORDER.index(k) for k in ("cb", "nk", "xc"))
+    i_cb, i_nk = (_ROW_ORDER.index(k) for k in ("cb", "nk"))
     lab_ub, lab_uf = [], []
-    for bnd in interval_band:
+    # the 共衿 covers the collar from the back centre for 共衿丈; it ends on the row
+    # nearest to that length along the front edge
+    along_mid = G.collar_along_front(0.5 * (t_up[1:] + t_up[:-1]))
+    for bnd, along in zip(interval_band, along_mid, strict=True):
         if bnd < i_cb:
             lab_ub.append([mR, mR, mR, mL, mL, mL])
         elif bnd < i_nk:
             lab_ub.append([mR, tom, tom, tom, tom, mL])
         else:
             lab_ub.append([mR, tom, HOLE, HOLE, tom, mL])
-        col = eri if bnd < i_tm else tom
-        lab_uf.append([mR, tom, HOLE, col, col, mL])
+        col = tom if along <= g["tomoeri_take"] else eri
+        lab_uf.append([mR, col, HOLE, col, col, mL])
     mb.add_grid(
         "upper_back",
         lambda sg, t: upper_pos("back", sg, t),
@@ -802,6 +859,7 @@ def build_kimono(dims: dict, *, spec: dict | None = None, pose: Pose | None = No
     spec_out = dict(spec)
     spec_out["_weld"] = weld
     uv = _face_uv(G, mb, corners, face_part, layout)
+    V = _relax_roof(V, F, uv, mb, weld, spec, row_of)
 
     # ---- measurement edge sets ---------------------------------------------
     gsb, gsf, gub, guf = (mb.grids[k] for k in ("skirt_back", "skirt_front", "upper_back", "upper_front"))
@@ -865,6 +923,49 @@ def build_kimono(dims: dict, *, spec: dict | None = None, pose: Pose | None = No
 
 def _welded(idx, weld):
     return weld[idx]
+
+
+#: Local-global iterations that relax the shoulder flaps toward their cloth layout.
+ROOF_ARAP_ITERS = 80
+ROOF_FIX_CENTRE = True
+CHORD_LIMIT = 0.993
+ROOF_SLIT_KEEP = 1
+
+
+def _relax_roof(V, F, uv, mb, weld, spec, row_of):
+    """Relax the shoulder flaps (above the 身八つ口 bottom) toward isometry with the
+    cloth (ARAP against the faces' bolt UV). Kept: the fold, the torso row, the
+    armhole and 身八つ口 edges and the centre back (着丈 stays exact)."""
+    from .arap import arap  # noqa: PLC0415
+
+    free = np.zeros(len(V), bool)
+    for name in ("upper_back", "upper_front"):
+        ids = mb.grids[name]["ids"]
+        # the row under the fold keeps the flaps apart where they meet
+        inner = ids[row_of["sb"] + 1 : row_of["fold"] - 1, 1:-1]
+        w = weld[inner.ravel()]
+        free[w[w >= 0]] = True
+        # beside the 身八つ口 the front and back flaps are close: keep their edges
+        slit = ids[row_of["sb"] : row_of["ab"] + 1]
+        w = weld[np.concatenate([slit[:, :ROOF_SLIT_KEEP], slit[:, -ROOF_SLIT_KEEP:]], 1).ravel()]
+        free[w[w >= 0]] = False
+        if name == "upper_back":
+            # kept: the centre back up to the collar seam (着丈) and the collar seam
+            # from the centre to the neck point (the start of 肩幅 and 裄)
+            cb = spec["upper_back_cols"]
+            j_c = cb[0] + cb[1] + cb[2]
+            j_e = j_c + cb[3]
+            keep = [ids[row_of["sb"] : row_of["nk"] + 1, j_c], ids[row_of["nk"], j_c - cb[2] : j_e + 1]]
+            w = weld[np.concatenate(keep)]
+            free[w[w >= 0]] = False
+    use = free[F].any(axis=1)
+    touched = np.unique(F[use])
+    sub = np.full(len(V), -1)
+    sub[touched] = np.arange(len(touched))
+    X = arap(V[touched], sub[F[use]], uv[use], ~free[touched], iters=ROOF_ARAP_ITERS)
+    V = V.copy()
+    V[touched] = X
+    return V
 
 
 def _line_edges(lines, weld, keep):
@@ -998,7 +1099,7 @@ def _face_uv(G: _Geometry, mb: _MeshBuilder, corner, face_part, layout: Layout):
     half = G.W / 2.0
     mk = G.mk
     for k, name in names.items():
-        m = gid == k
+        m = gid[:, 0] == k  # whole faces: every corner of a face is in one grid
         if not m.any():
             continue
         if name.startswith("sode"):
@@ -1027,7 +1128,8 @@ def _face_uv(G: _Geometry, mb: _MeshBuilder, corner, face_part, layout: Layout):
             vv = np.where(L, SA_HEM + mk + (G.t_fold - t), SA_HEM + mk - (G.t_fold - t))
             col = ~(L | Rr)
             ds = sig - sc
-            horiz = t <= G.t_nk + 1e-9
+            # a face beside the neck slit is in the collar's vertical part as a whole
+            horiz = np.broadcast_to(t.mean(axis=-1, keepdims=True) <= G.t_nk + 1e-9, t.shape)
             along = np.where(horiz, ds, np.sign(ds) * (G.e + (t - G.t_nk)))
             across = np.where(horiz, G.t_nk - t, np.abs(ds) - G.e)
             uu = np.where(col, SA_HALF_STRIP + G.c - across, uu)

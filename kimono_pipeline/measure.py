@@ -55,6 +55,27 @@ def uv_dimensions(
     return {"mitake": abs(hem - top) + collar_overlap, "ohashori": abs(fe_sk - fe_up)}
 
 
+def uv_edge_set_length(
+    F: np.ndarray, uv: np.ndarray, face_part: np.ndarray, edges: np.ndarray, part: int
+) -> float:
+    """Sum of the bolt-UV lengths of ``edges`` read on faces of ``part`` (cm).
+
+    Used for 繰越: the collar is worn pulled back (衣紋), so no 3D length of the
+    worn surface equals it; the cloth beside the neck slit still carries it.
+    """
+    total = 0.0
+    F = np.asarray(F)
+    for a, b in np.asarray(edges):
+        faces = np.nonzero(((F == a).any(1)) & ((F == b).any(1)) & (face_part == part))[0]
+        if len(faces) == 0:
+            raise ValueError(f"edge ({a}, {b}) is on no face of part {part}")
+        f = faces[0]
+        ia = int(np.nonzero(F[f] == a)[0][0])
+        ib = int(np.nonzero(F[f] == b)[0][0])
+        total += float(np.linalg.norm(uv[f, ia] - uv[f, ib]))
+    return total
+
+
 def uv_singular_values(V: np.ndarray, F: np.ndarray, uv: np.ndarray):
     """Per-triangle singular values of the UV->3D map and the signed UV area.
 
@@ -145,3 +166,22 @@ def self_intersections(V: np.ndarray, F: np.ndarray) -> int:
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(V, np.float64), face_matrix=np.asarray(F, np.int32)))
     ms.compute_selection_by_self_intersections_per_face()
     return int(ms.current_mesh().selected_face_number())
+
+
+#: Dimensions measured in bolt UV along their edge set, on faces of the named part.
+UV_EDGE_SETS = {"kurikoshi": "tomoeri"}
+
+
+def kimono_dimensions(V, F, uv, face_part, edge_sets: dict, probes: dict) -> dict:
+    """Every dimension of a kimono mesh with the template's edge sets, cm.
+
+    3D edge-set lengths for most; 身丈 and おはしょり from the left back panel's
+    UV (:func:`uv_dimensions`); 繰越 from the collar's UV (:data:`UV_EDGE_SETS`).
+    """
+    from .bolt import PART_ID  # noqa: PLC0415
+
+    m = dimensions(V, {k: e for k, e in edge_sets.items() if k not in UV_EDGE_SETS})
+    for name, part in UV_EDGE_SETS.items():
+        m[name] = uv_edge_set_length(F, uv, face_part, edge_sets[name], PART_ID[part])
+    m.update(uv_dimensions(uv, F, face_part, probes, PART_ID["migoro_L"], m["erihaba"] / 2))
+    return m

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import __version__
 from .bolt import PART_NAMES
-from .garment import DEFAULT_EDGE, Kimono, build_kimono, make_spec
+from .garment import Kimono, build_kimono, make_spec
 from .io import write_json, write_npy, write_npz, write_obj, write_ply, write_text
 from .scanner import ScannerSettings, scan
 from .sizing import tailoring_dimensions
@@ -26,15 +26,15 @@ TARGETS = [
     {"id": "S_7AR", "height": 153.0, "bust": 80.0, "waist": 61.0, "hip": 89.0, "yuki": 63.0},
     {"id": "S_narrow", "height": 155.0, "bust": 78.0, "waist": 60.0, "hip": 86.0, "yuki": 64.0},
     {"id": "short_wide", "height": 152.0, "bust": 90.0, "waist": 74.0, "hip": 97.0, "yuki": 62.0},
-    {"id": "M_long_arm", "height": 158.0, "bust": 83.0, "waist": 64.0, "hip": 91.0, "yuki": 67.5},
+    {"id": "M_long_arm", "height": 158.0, "bust": 83.0, "waist": 64.0, "hip": 91.0, "yuki": 69.0},
     {"id": "M_wide", "height": 158.0, "bust": 88.0, "waist": 70.0, "hip": 96.0, "yuki": 65.0},
     {"id": "L_11AR", "height": 160.0, "bust": 86.0, "waist": 67.0, "hip": 93.0, "yuki": 66.0},
     {"id": "LL_15AR", "height": 160.0, "bust": 92.0, "waist": 76.0, "hip": 99.0, "yuki": 66.0},
-    {"id": "tall_slim", "height": 165.0, "bust": 80.0, "waist": 62.0, "hip": 88.0, "yuki": 66.0},
-    {"id": "tall_9AT", "height": 168.0, "bust": 85.0, "waist": 66.0, "hip": 93.0, "yuki": 67.5},
+    {"id": "tall_slim", "height": 166.0, "bust": 80.0, "waist": 62.0, "hip": 88.0, "yuki": 68.0},
+    {"id": "tall_9AT", "height": 168.0, "bust": 85.0, "waist": 66.0, "hip": 93.0, "yuki": 69.0},
 ]
 BODY_KEYS = ("height", "bust", "waist", "hip", "yuki")
-TEMPLATE_EDGE = DEFAULT_EDGE
+TEMPLATE_EDGE = 1.3  # cm: about 11k vertices
 
 
 def base_dims() -> dict:

@@ -12,8 +12,8 @@ SEVEN_BODIES = [
     {"height": 155, "bust": 78, "waist": 60, "hip": 86, "yuki": 64},
     {"height": 158, "bust": 83, "waist": 64, "hip": 91, "yuki": 65},
     {"height": 160, "bust": 86, "waist": 67, "hip": 93, "yuki": 66},
-    {"height": 165, "bust": 80, "waist": 62, "hip": 88, "yuki": 66},
-    {"height": 168, "bust": 85, "waist": 66, "hip": 93, "yuki": 67.5},
+    {"height": 166, "bust": 80, "waist": 62, "hip": 88, "yuki": 68},
+    {"height": 168, "bust": 85, "waist": 66, "hip": 93, "yuki": 69},
 ]
 
 

@@ -4,16 +4,16 @@ import numpy as np
 import pytest
 
 from kimono_pipeline.bolt import PART_ID
-from kimono_pipeline.constants import DIMENSION_RTOL, STRETCH_AREA_FRACTION
+from kimono_pipeline.constants import DIMENSION_RTOL, STRETCH_AREA_FRACTION, STRETCH_RANGE
 from kimono_pipeline.measure import (
-    dimensions,
+    kimono_dimensions,
     manifold_report,
     self_intersections,
     stretch_report,
-    uv_dimensions,
 )
 
-#: Dimensions the worn surface shows, measured along their edge sets.
+#: Dimensions the worn surface shows. Not shown: 合褄幅 and 褄下 (the 衿先 is
+#: folded inside the おはしょり), 衽下がり (under the collar).
 SHOWN = [
     "kitake",
     "yuki",
@@ -28,63 +28,37 @@ SHOWN = [
     "okumihaba",
     "dakihaba",
     "erikata_aki",
+    "kurikoshi",
     "erihaba",
     "mitake",
     "ohashori",
 ]
-#: Shown too, but not yet reached (see the closing note of the foundation issue).
-NOT_YET = ["kurikoshi"]
-
-
-def _measure(k):
-    m = dimensions(k.V, k.edge_sets)
-    m.update(
-        uv_dimensions(k.uv, k.F, k.face_part, k.info["uv_probes"], PART_ID["migoro_L"], m["erihaba"] / 2)
-    )
-    return m
 
 
 @pytest.mark.parametrize("i", range(7))
 def test_dimensions_equal_the_tailoring_within_half_a_percent(seven_kimono, i):
     k = seven_kimono[i]
-    m = _measure(k)
+    m = kimono_dimensions(k.V, k.F, k.uv, k.face_part, k.edge_sets, k.info["uv_probes"])
     for name in SHOWN:
         assert m[name] == pytest.approx(k.dims[name], rel=DIMENSION_RTOL), name
 
 
-@pytest.mark.xfail(strict=True, reason="kurikoshi column near the fold is stretched (open)")
-def test_kurikoshi_within_half_a_percent(seven_kimono):
-    for k in seven_kimono:
-        assert _measure(k)["kurikoshi"] == pytest.approx(k.dims["kurikoshi"], rel=DIMENSION_RTOL)
-
-
 @pytest.mark.parametrize("i", range(7))
-def test_surface_is_an_oriented_edge_manifold_without_self_intersection(seven_kimono, i):
+def test_surface_is_a_manifold_with_boundary_without_self_intersection(seven_kimono, i):
     k = seven_kimono[i]
     r = manifold_report(k.F, len(k.V))
     assert r["non_manifold_edges"] == 0
     assert r["misoriented_edges"] == 0
+    assert r["vertices_with_many_boundary_edges"] == 0  # no bowtie vertex
     assert r["unused_vertices"] == 0
     assert self_intersections(k.V, k.F) == 0
 
 
-@pytest.mark.xfail(
-    strict=True, reason="6 bowtie vertices at the armhole top and bottom, where the furi meets the 身八つ口"
-)
-def test_every_vertex_is_manifold(seven_kimono):
-    for k in seven_kimono:
-        assert manifold_report(k.F, len(k.V))["vertices_with_many_boundary_edges"] == 0
-
-
-@pytest.mark.xfail(
-    strict=True,
-    reason="shoulder-flap shear: 82-85% of the area in range; 17 flipped collar faces at the neck",
-)
-def test_cloth_barely_stretches(seven_kimono):
-    for k in seven_kimono:
-        r = stretch_report(k.V, k.F, k.uv)
-        assert r["area_fraction_in_range"] >= STRETCH_AREA_FRACTION
-        assert r["flipped"] == 0
+@pytest.mark.parametrize("i", range(7))
+def test_cloth_barely_stretches_and_no_uv_flips(seven_kimono, i):
+    r = stretch_report(seven_kimono[i].V, seven_kimono[i].F, seven_kimono[i].uv, *STRETCH_RANGE)
+    assert r["area_fraction_in_range"] >= STRETCH_AREA_FRACTION
+    assert r["flipped"] == 0
 
 
 def test_all_bodies_share_the_template_topology(seven_kimono):
@@ -94,16 +68,21 @@ def test_all_bodies_share_the_template_topology(seven_kimono):
         assert k.V.shape == seven_kimono[3].V.shape
     # a taller body's kimono reaches higher in the template frame
     assert seven_kimono[-1].V[:, 1].max() > seven_kimono[0].V[:, 1].max() + 10
+    assert 10_000 <= len(seven_kimono[3].V) <= 20_000
 
 
-def test_uv_lies_in_each_part_s_bolt_piece_away_from_the_collar(seven_kimono):
+def test_uv_lies_in_each_part_s_bolt_piece(seven_kimono):
     k = seven_kimono[3]
     for name, r in k.layout.rects.items():
-        if name in ("eri", "tomoeri"):
-            continue
         m = k.face_part == PART_ID[name]
         if m.any():
             assert r.contains(k.uv[m]).all(), name
+
+
+def test_ohashori_uv_jump_is_the_length_the_fold_takes_up(seven_kimono):
+    for k in seven_kimono:
+        m = kimono_dimensions(k.V, k.F, k.uv, k.face_part, k.edge_sets, k.info["uv_probes"])
+        assert m["ohashori"] == pytest.approx(k.dims["mitake"] - k.dims["kitake"], abs=1e-6)
 
 
 def test_generator_is_deterministic(template_spec, seven_kimono):

@@ -23,7 +23,7 @@ def test_targets_vary_each_measurement_in_both_directions_and_not_all_together()
         assert min(vals) <= lo and max(vals) >= hi, key
         assert any(v < base[key] for v in vals) and any(v > base[key] for v in vals), key
     yk = [t["yuki"] for t in targets]
-    assert min(yk) <= 61 and max(yk) > base["yuki"]
+    assert min(yk) <= 61 and max(yk) >= 69
     # not all together: some target is taller but not wider at the hip
     assert any(t["height"] > base["height"] and t["hip"] <= base["hip"] for t in targets)
 
