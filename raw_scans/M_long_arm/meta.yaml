@@ -5,7 +5,7 @@ body_cm:
   bust: 83.0
   waist: 64.0
   hip: 91.0
-  yuki: 67.5
+  yuki: 69.0
 scanner:
   kind: "virtual (kimono_pipeline.scanner)"
   views: 16

@@ -5,7 +5,7 @@ body_cm:
   bust: 85.0
   waist: 66.0
   hip: 93.0
-  yuki: 67.5
+  yuki: 69.0
 scanner:
   kind: "virtual (kimono_pipeline.scanner)"
   views: 16

@@ -1,11 +1,11 @@
 id: "tall_slim"
 units: "mm"
 body_cm:
-  height: 165.0
+  height: 166.0
   bust: 80.0
   waist: 62.0
   hip: 88.0
-  yuki: 66.0
+  yuki: 68.0
 scanner:
   kind: "virtual (kimono_pipeline.scanner)"
   views: 16
