@@ -21,6 +21,14 @@ at the sides above the 身八つ口 and cut by the neck), and two sleeves hung f
 slightly lowered arms. The UV of the upper body's lowest row and the skirt at
 the same height differ by the length the fold takes up (身丈 - 着丈).
 
+The shoulder flaps (between the 身八つ口 bottom and the fold) cannot be exactly
+isometric to straight bolt rows: they are first interpolated between the fold,
+the torso and the armhole edges, then relaxed by ARAP toward the faces' bolt
+UV (:mod:`kimono_pipeline.arap`) with the fold, the torso row, the armhole and
+身八つ口 edges, the centre back and the collar seam kept. Where the centre back
+cannot reach the torso within the flap's length, the back neckline is pulled
+down at the nape (衣紋), as a kimono is worn.
+
 Every vertex comes from one structured grid and a fixed grid *spec*
 (counts per row interval and per column segment), so a kimono of any body built
 with the template's spec has the template's topology: vertex ``i`` of any body
