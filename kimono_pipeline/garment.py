@@ -204,7 +204,6 @@ class _RoofHalf:
 
     def __init__(self, top, bottom, side_L, side_R, length, sign, n_s=361):
         K = len(top)
-        self.length = length
         toward = bottom - top
         toward /= np.linalg.norm(toward, axis=1, keepdims=True)
         T0 = np.tile([0.0, 0.0, sign], (K, 1)) * TOP_TANGENT_MIX + toward * (1 - TOP_TANGENT_MIX)
@@ -223,7 +222,6 @@ class _RoofHalf:
         # columns are as long as the flap where they can be, slightly longer where
         # the torso is further away (the cloth eases over the shoulder blades)
         col_len = np.maximum(length, 1.01 * chord)
-        self.stretch = col_len / length
         lo = np.zeros(K)
         hi = np.full(K, 4.0 * col_len.max())
         for _ in range(45):
@@ -935,8 +933,10 @@ def _welded(idx, weld):
 
 #: Local-global iterations that relax the shoulder flaps toward their cloth layout.
 ROOF_ARAP_ITERS = 80
-ROOF_FIX_CENTRE = True
+#: The back neckline is pulled down until the centre back reaches the torso
+#: within this fraction of the flap's length.
 CHORD_LIMIT = 0.993
+#: Columns kept at each side of the flaps beside the 身八つ口 during relaxation.
 ROOF_SLIT_KEEP = 1
 
 
