@@ -7,6 +7,16 @@ sizing:
   bolt_width: 37.88          # 1尺 narrow bolt (反物)
   formulas: {}               # e.g. {kitake: ratio_080, sodetake: ratio_03}; see kimono_pipeline.sizing.FORMULAS
 
+# register_scan: similarity into the template frame (scale = unit only), cm
+register:
+  voxel: 1.5                 # ICP sampling
+  yaw_hypotheses: 12
+  max_corr: 6.0              # coarse ICP correspondence distance
+  fine_corr: 2.0
+  tukey_k: 1.0
+  min_fitness: 0.6           # below: the job fails and says why
+  max_rmse: 1.2
+
 # Bodies to fit (issue: fitting). Measurements of the wearer, cm.
 bodies:
   - {name: petite, height: 148, bust: 79, waist: 60, hip: 86, yuki: 61}

@@ -53,6 +53,11 @@ def main(argv=None) -> int:
     p.add_argument("--scan", required=True)
     p.add_argument("--out", required=True)
 
+    p = sub.add_parser("register-scan", help="scan -> template frame and unit (cm)")
+    p.add_argument("--scan", required=True, help="scan directory (scan.ply, meta.yaml)")
+    p.add_argument("--template", default="raw_scans/template")
+    p.add_argument("--out", required=True, help="writes registered.ply and register.json")
+
     a = ap.parse_args(argv)
     try:
         return _dispatch(a)
@@ -108,6 +113,15 @@ def _dispatch(a) -> int:
         if cfg["base_scan"] not in ids:
             raise ValueError(f"{a.config}: key 'base_scan': {cfg['base_scan']!r} is not a manifest id")
         print(f"ok: {len(rows)} scans, {len(cfg['bodies'])} bodies")
+        return 0
+    if a.cmd == "register-scan":
+        from pathlib import Path
+
+        from .register import run
+
+        out = Path(a.out)
+        fig = run(a.scan, a.template, out / "registered.ply", out / "register.json")
+        print(json.dumps({k: fig[k] for k in ("unit", "fitness", "inlier_rmse_cm", "yaw_deg")}))
         return 0
     if a.cmd == "summarize-scan":
         from .summary import run

@@ -52,6 +52,20 @@ def _json_default(o):
     raise TypeError(f"cannot write {type(o).__name__} to JSON")
 
 
+def round_floats(obj, ndigits: int = 9):
+    """``obj`` with every float rounded: figures from multithreaded libraries
+    (open3d's ICP sums in parallel) then come out byte-identical run to run."""
+    if isinstance(obj, float | np.floating):
+        return round(float(obj), ndigits)
+    if isinstance(obj, dict):
+        return {k: round_floats(v, ndigits) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [round_floats(v, ndigits) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return round_floats(obj.tolist(), ndigits)
+    return obj
+
+
 def write_npy(path, arr) -> None:
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:

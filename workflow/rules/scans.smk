@@ -27,3 +27,23 @@ rule summarize_scans:
         "benchmarks/rule_benchmarks/summarize_scans/summary.tsv"
     script:
         "../scripts/summarize_scans.py"
+
+
+rule register_scan:
+    input:
+        unpack(scan_files),
+        template=f"{config['template']}/template.npz",
+        code=PACKAGE,
+    output:
+        ply="results/register_scan/{scan}.ply",
+        figures="results/register_scan/{scan}.json",
+    log:
+        "logs/register_scan/{scan}.log",
+    benchmark:
+        "benchmarks/rule_benchmarks/register_scan/{scan}.tsv"
+    params:
+        scan_dir=lambda wc: f"{RAW}/{wc.scan}",
+        template_dir=config["template"],
+        settings=config["register"],
+    script:
+        "../scripts/register_scan.py"

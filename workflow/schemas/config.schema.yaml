@@ -13,6 +13,17 @@ properties:
         type: object
         additionalProperties: {type: string}
     additionalProperties: false
+  register:
+    type: object
+    properties:
+      voxel: {type: number, exclusiveMinimum: 0}
+      yaw_hypotheses: {type: integer, minimum: 1}
+      max_corr: {type: number, exclusiveMinimum: 0}
+      fine_corr: {type: number, exclusiveMinimum: 0}
+      tukey_k: {type: number, exclusiveMinimum: 0}
+      min_fitness: {type: number, minimum: 0, maximum: 1}
+      max_rmse: {type: number, exclusiveMinimum: 0}
+    additionalProperties: false
   bodies:
     type: array
     minItems: 1
@@ -28,5 +39,5 @@ properties:
         neck: {type: number}
       required: [name, height, bust, waist, hip]
       additionalProperties: false
-required: [manifest, template, base_scan, sizing, bodies]
+required: [manifest, template, base_scan, sizing, register, bodies]
 additionalProperties: false

@@ -1,0 +1,36 @@
+"""register_scan on every shipped scan against its true pose.
+
+Run: .venv/bin/python benchmarks/register_report.py
+Prints per scan: time, ICP fitness and inlier RMSE, rotation error (deg) and
+the displacement of the true kimono surface after registration (cm).
+"""
+
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from kimono_pipeline.manifest import load_manifest
+from kimono_pipeline.register import run
+
+RAW = Path("raw_scans")
+times = []
+with tempfile.TemporaryDirectory() as tmp:
+    for row in load_manifest(RAW / "manifest.tsv"):
+        d = RAW / row["id"]
+        t0 = time.perf_counter()
+        fig = run(d, RAW / "template", Path(tmp) / "r.ply", Path(tmp) / "r.json")
+        times.append(time.perf_counter() - t0)
+        pose = np.array(json.loads((d / "truth" / "pose.json").read_text())["matrix"])
+        C = np.array(fig["matrix_scan_to_template"]) @ pose
+        rot = np.degrees(np.arccos(np.clip((np.trace(C[:3, :3]) - 1) / 2, -1, 1)))
+        true = np.load(d / "truth" / "correspondence.npy").astype(float)
+        err = np.linalg.norm(true @ C[:3, :3].T + C[:3, 3] - true, axis=1)
+        print(
+            f"{row['id']:12s} {times[-1]:.1f}s fitness {fig['fitness']:.3f} "
+            f"rmse {fig['inlier_rmse_cm']:.2f} cm rot_err {rot:.2f} deg "
+            f"surface_displacement mean {err.mean():.2f} max {err.max():.2f} cm"
+        )
+print(f"register_s_median: {np.median(times):.2f}")

@@ -1,0 +1,204 @@
+"""Register a scan into the template frame and unit (a similarity; scale = unit only).
+
+Uses only what a real scan offers (design.md "Frames and comparisons"): the
+upright axis (the scanner tilts by a few degrees at most), the floor (the
+lowest points are the stand's base), and the garment's shape. Yaw is unknown:
+several yaw hypotheses are each refined by rigid point-to-plane ICP against
+points sampled on the base template; the best fitness (then RMSE) wins and a
+robust (Tukey) ICP refines it. The scale is the unit conversion and is never
+fitted, because a kimono of another size must keep its size.
+
+Units: the result maps scan coordinates (the unit of meta.yaml) to template
+centimetres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+UNIT_TO_CM = {"mm": 0.1, "cm": 1.0, "m": 100.0}
+#: A worn kimono with its mannequin spans about 1.2-2.2 m: bounding-box diagonal
+#: ranges used to tell the unit when meta.yaml does not say it.
+DIAGONAL_CM = (120.0, 400.0)
+
+
+class RegistrationError(ValueError):
+    """An implausible registration; the message says which figure failed."""
+
+
+@dataclass(frozen=True)
+class RegisterSettings:
+    voxel: float = 1.5  # cm, ICP sampling
+    yaw_hypotheses: int = 12
+    max_corr: float = 6.0  # cm, coarse ICP
+    fine_corr: float = 2.0  # cm, final ICP
+    tukey_k: float = 1.0  # cm
+    min_fitness: float = 0.6
+    max_rmse: float = 1.2  # cm
+
+
+def detect_unit(V: np.ndarray) -> str:
+    """Unit of a scan from its size: the one that makes its diagonal plausible."""
+    diag = float(np.linalg.norm(V.max(0) - V.min(0)))
+    for unit, f in UNIT_TO_CM.items():
+        if DIAGONAL_CM[0] <= diag * f <= DIAGONAL_CM[1]:
+            return unit
+    raise RegistrationError(
+        f"scan diagonal {diag:g} (file units) is no garment in mm, cm or m "
+        f"(expected {DIAGONAL_CM[0]:g}-{DIAGONAL_CM[1]:g} cm)"
+    )
+
+
+def _yaw(a: float) -> np.ndarray:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def register(
+    V: np.ndarray,
+    unit: str | None,
+    template_V: np.ndarray,
+    template_F: np.ndarray,
+    *,
+    settings: RegisterSettings | None = None,
+) -> dict:
+    """Similarity taking scan ``V`` ((n, 3), file unit) into the template frame (cm).
+
+    Returns
+    -------
+    dict
+        ``matrix`` (4, 4) scan -> template cm, ``scale`` (cm per file unit),
+        ``unit``, ``unit_source``, ``fitness``, ``inlier_rmse_cm``, ``yaw_deg``,
+        ``tilt_deg`` (of the scan's up axis), ``hypotheses``.
+
+    Raises
+    ------
+    RegistrationError
+        Low fitness or high RMSE after the best hypothesis.
+    """
+    import open3d as o3d  # noqa: PLC0415 (heavy)
+
+    s = settings or RegisterSettings()
+    source_unit = "meta.yaml" if unit else "detected from the size"
+    unit = unit or detect_unit(V)
+    if unit not in UNIT_TO_CM:
+        raise RegistrationError(f"unit {unit!r} is not mm, cm or m")
+    scale = UNIT_TO_CM[unit]
+    P = np.asarray(V, float) * scale
+    # prior: up is the scan's +Y (tilt <= a few degrees); the floor is the lowest point
+    floor = np.percentile(P[:, 1], 0.2)
+    centre = np.array([np.median(P[:, 0]), floor, np.median(P[:, 2])])
+    T0 = np.eye(4)
+    T0[:3, 3] = -centre
+    # deterministic target samples: the template's vertices and face centroids
+    tpts = np.concatenate([template_V, template_V[template_F].mean(axis=1)])
+    tgt = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(tpts))
+    tgt.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=3.0, max_nn=30))
+    src = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(P)).voxel_down_sample(s.voxel)
+    src.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=3.0, max_nn=30))
+    t_centre = np.array([0.0, 0.0, 0.0])  # template: axis at x = z = 0, floor at y = 0
+    reg = o3d.pipelines.registration
+    p2l = reg.TransformationEstimationPointToPlane()
+    crit = reg.ICPConvergenceCriteria(max_iteration=40)
+    best = None
+    hyps = []
+    for k in range(s.yaw_hypotheses):
+        T = np.eye(4)
+        T[:3, :3] = _yaw(2 * np.pi * k / s.yaw_hypotheses)
+        T[:3, 3] = t_centre
+        init = T @ T0
+        r = reg.registration_icp(src, tgt, s.max_corr, init, p2l, crit)
+        r = reg.registration_icp(src, tgt, s.fine_corr, r.transformation, p2l, crit)
+        hyps.append({"yaw0_deg": 360.0 * k / s.yaw_hypotheses, "fitness": r.fitness, "rmse": r.inlier_rmse})
+        key = (round(r.fitness, 3), -r.inlier_rmse)
+        if best is None or key > best[0]:
+            best = (key, r)
+    r = best[1]
+    robust = reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=s.tukey_k))
+    r = reg.registration_icp(src, tgt, s.fine_corr, r.transformation, robust, crit)
+    if r.fitness < s.min_fitness or r.inlier_rmse > s.max_rmse:
+        raise RegistrationError(
+            f"registration is implausible: fitness {r.fitness:.3f} (need >= {s.min_fitness}), "
+            f"inlier RMSE {r.inlier_rmse:.2f} cm (need <= {s.max_rmse})"
+        )
+    T = np.array(r.transformation)
+    # ICP slides a kimono of another size to overlap the base template; the pose
+    # the scanner applied is fixed instead by the floor (the stand's base is at
+    # y = 0) and the left-right symmetry of the sleeves (the axis is x = 0)
+    Q = P @ T[:3, :3].T + T[:3, 3]
+    T[1, 3] -= np.percentile(Q[:, 1], 0.05)
+    lo, hi = np.percentile(Q[:, 0], [0.05, 99.95])
+    T[0, 3] -= 0.5 * (lo + hi)
+    M = T @ np.diag([scale, scale, scale, 1.0])
+    R = M[:3, :3] / scale
+    up = R.T @ np.array([0.0, 1.0, 0.0])  # the template's up in scan coordinates
+    return {
+        "matrix": M,
+        "scale": scale,
+        "unit": unit,
+        "unit_source": source_unit,
+        "fitness": float(r.fitness),
+        "inlier_rmse_cm": float(r.inlier_rmse),
+        "yaw_deg": float(np.degrees(np.arctan2(R[0, 2], R[0, 0]))),
+        "tilt_deg": float(np.degrees(np.arccos(np.clip(up[1] / np.linalg.norm(up), -1, 1)))),
+        "hypotheses": hyps,
+    }
+
+
+def load_scan(scan_dir):
+    """Vertices, faces, colours and meta of a scan directory, checked.
+
+    Raises :class:`~kimono_pipeline.manifest.ManifestError` naming the file for
+    a missing, empty, truncated or non-finite scan.
+    """
+    from pathlib import Path  # noqa: PLC0415
+
+    import trimesh  # noqa: PLC0415
+
+    from .manifest import ManifestError, load_meta  # noqa: PLC0415
+
+    scan_dir = Path(scan_dir)
+    meta = load_meta(scan_dir)
+    ply = scan_dir / "scan.ply"
+    if not ply.is_file():
+        raise ManifestError(f"{ply}: scan not found")
+    try:
+        mesh = trimesh.load(ply, process=False, force="mesh")
+    except Exception as exc:  # trimesh raises many types on broken files
+        raise ManifestError(f"{ply}: cannot read PLY ({exc})") from None
+    V = np.asarray(mesh.vertices, float)
+    F = np.asarray(mesh.faces, np.int64)
+    if len(V) == 0 or len(F) == 0:
+        raise ManifestError(f"{ply}: empty or truncated mesh (no vertices or faces)")
+    if not np.isfinite(V).all():
+        raise ManifestError(f"{ply}: vertex coordinates contain NaN or infinity")
+    colors = None
+    if getattr(mesh.visual, "kind", None) == "vertex":
+        colors = np.asarray(mesh.visual.vertex_colors)[:, :3]
+    return V, F, colors, meta
+
+
+def run(scan_dir, template_dir, out_ply, out_json, **settings) -> dict:
+    """Stage ``register_scan``: scan (file unit, any pose) -> template frame, cm."""
+    from pathlib import Path  # noqa: PLC0415
+
+    from .io import round_floats, write_json, write_ply  # noqa: PLC0415
+
+    V, F, colors, meta = load_scan(scan_dir)
+    with np.load(Path(template_dir) / "template.npz") as t:
+        TV, TF = t["V"], t["F"]
+    try:
+        r = register(V, meta.get("units"), TV, TF, settings=RegisterSettings(**settings))
+    except RegistrationError as exc:
+        raise RegistrationError(f"{Path(scan_dir) / 'scan.ply'}: {exc}") from None
+    # rounded: open3d's parallel sums differ in the last bits from run to run
+    M = np.round(r["matrix"], 9)
+    Vt = V @ M[:3, :3].T + M[:3, 3]
+    figures = {k: v for k, v in r.items() if k != "matrix"}
+    figures["matrix_scan_to_template"] = M.tolist()
+    figures["unit_out"] = "cm"
+    write_ply(out_ply, Vt, F, colors, comment="registered scan; units: cm, template frame")
+    write_json(out_json, round_floats(figures))
+    return figures

@@ -1,0 +1,85 @@
+"""register_scan against the scanner's true pose (truth/pose.json)."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+import trimesh
+
+from kimono_pipeline.io import write_ply, write_text
+from kimono_pipeline.manifest import ManifestError
+from kimono_pipeline.register import RegistrationError, run
+from tests.conftest import RAW
+
+TEMPLATE = RAW / "template"
+
+
+def _errors(scan_id, figures):
+    """Rotation error (deg) and displacement of the true surface (cm) after registration."""
+    pose = np.array(json.loads((RAW / scan_id / "truth" / "pose.json").read_text())["matrix"])
+    C = np.array(figures["matrix_scan_to_template"]) @ pose  # template -> template
+    rot = np.degrees(np.arccos(np.clip((np.trace(C[:3, :3]) - 1) / 2, -1, 1)))
+    true = np.load(RAW / scan_id / "truth" / "correspondence.npy").astype(float)
+    moved = true @ C[:3, :3].T + C[:3, 3]
+    return rot, np.linalg.norm(moved - true, axis=1)
+
+
+@pytest.mark.parametrize("scan_id", ["base_9AR", "petite_7AP", "tall_9AT"])
+def test_registration_undoes_the_scanner_pose(tmp_path, scan_id):
+    fig = run(RAW / scan_id, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json")
+    rot, d = _errors(scan_id, fig)
+    # measured 0.00-0.13 deg and 0.10-0.34 cm mean on the shipped scans
+    assert rot < 0.5
+    assert d.mean() < 0.5 and d.max() < 1.0
+    assert fig["unit"] == "mm" and fig["scale"] == 0.1
+    assert fig["fitness"] > 0.8
+    m = trimesh.load(tmp_path / "r.ply", process=False)
+    assert 120 < m.bounds[1, 1] - m.bounds[0, 1] < 180  # cm, upright
+
+
+def _copy_scan(tmp_path, scan_id="base_9AR"):
+    d = tmp_path / scan_id
+    d.mkdir()
+    shutil.copy(RAW / scan_id / "meta.yaml", d / "meta.yaml")
+    m = trimesh.load(RAW / scan_id / "scan.ply", process=False)
+    return d, np.asarray(m.vertices, float), np.asarray(m.faces), np.asarray(m.visual.vertex_colors)[:, :3]
+
+
+def test_metres_without_units_and_any_yaw_give_the_same_registration(tmp_path):
+    run(RAW / "base_9AR", TEMPLATE, tmp_path / "a.ply", tmp_path / "a.json")
+    d, V, F, C = _copy_scan(tmp_path)
+    a = np.radians(137.0)
+    R = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+    write_ply(d / "scan.ply", (V @ R.T) / 1000.0, F, C)
+    meta = (d / "meta.yaml").read_text().replace('units: "mm"\n', "")
+    write_text(d / "meta.yaml", meta)
+    fig = run(d, TEMPLATE, tmp_path / "b.ply", tmp_path / "b.json")
+    assert fig["unit"] == "m" and fig["unit_source"] == "detected from the size"
+    A = trimesh.load(tmp_path / "a.ply", process=False).vertices
+    B = trimesh.load(tmp_path / "b.ply", process=False).vertices
+    assert np.linalg.norm(A - B, axis=1).mean() < 0.2  # cm
+
+
+def test_a_sphere_is_refused_and_nothing_is_written(tmp_path):
+    d, *_ = _copy_scan(tmp_path)
+    s = trimesh.creation.icosphere(subdivisions=5, radius=700.0)
+    write_ply(d / "scan.ply", s.vertices, s.faces)
+    with pytest.raises(RegistrationError, match=r"scan\.ply: registration is implausible"):
+        run(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json")
+    assert not (tmp_path / "r.ply").exists() and not (tmp_path / "r.json").exists()
+
+
+def test_broken_scans_name_the_file(tmp_path):
+    d, V, F, C = _copy_scan(tmp_path)
+    V[5, 1] = np.nan
+    write_ply(d / "scan.ply", V, F, C)
+    with pytest.raises(ManifestError, match=r"scan\.ply: vertex coordinates contain NaN"):
+        run(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json")
+    (d / "scan.ply").write_bytes((RAW / "base_9AR" / "scan.ply").read_bytes()[:5000])
+    with pytest.raises(ManifestError, match=r"scan\.ply: (cannot read PLY|empty or truncated)"):
+        run(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json")
+    (d / "meta.yaml").unlink()
+    with pytest.raises(ManifestError, match=r"meta\.yaml: meta\.yaml not found"):
+        run(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json")
+    assert not (tmp_path / "r.ply").exists()

@@ -1,0 +1,13 @@
+import logging
+
+from kimono_pipeline.register import run
+
+logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)
+fig = run(
+    snakemake.params.scan_dir,
+    snakemake.params.template_dir,
+    snakemake.output.ply,
+    snakemake.output.figures,
+    **dict(snakemake.params.settings),
+)
+logging.info("fitness %.3f rmse %.3f cm yaw %.1f deg", fig["fitness"], fig["inlier_rmse_cm"], fig["yaw_deg"])
