@@ -113,3 +113,33 @@ def load_meta(scan_dir) -> dict:
     if units is not None and units not in ("mm", "cm", "m"):
         raise ManifestError(f"{path}: field 'units': expected 'mm', 'cm' or 'm', got {units!r}")
     return meta
+
+
+def load_scan(scan_dir):
+    """Vertices, faces, colours and meta of a scan directory, checked.
+
+    Raises :class:`ManifestError` naming the file for
+    a missing, empty, truncated or non-finite scan.
+    """
+    import numpy as np  # noqa: PLC0415
+    import trimesh  # noqa: PLC0415
+
+    scan_dir = Path(scan_dir)
+    meta = load_meta(scan_dir)
+    ply = scan_dir / "scan.ply"
+    if not ply.is_file():
+        raise ManifestError(f"{ply}: scan not found")
+    try:
+        mesh = trimesh.load(ply, process=False, force="mesh")
+    except Exception as exc:  # trimesh raises many types on broken files
+        raise ManifestError(f"{ply}: cannot read PLY ({exc})") from None
+    V = np.asarray(mesh.vertices, float)
+    F = np.asarray(mesh.faces, np.int64)
+    if len(V) == 0 or len(F) == 0:
+        raise ManifestError(f"{ply}: empty or truncated mesh (no vertices or faces)")
+    if not np.isfinite(V).all():
+        raise ManifestError(f"{ply}: vertex coordinates contain NaN or infinity")
+    colors = None
+    if getattr(mesh.visual, "kind", None) == "vertex":
+        colors = np.asarray(mesh.visual.vertex_colors)[:, :3]
+    return V, F, colors, meta

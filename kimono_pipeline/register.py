@@ -147,44 +147,12 @@ def register(
     }
 
 
-def load_scan(scan_dir):
-    """Vertices, faces, colours and meta of a scan directory, checked.
-
-    Raises :class:`~kimono_pipeline.manifest.ManifestError` naming the file for
-    a missing, empty, truncated or non-finite scan.
-    """
-    from pathlib import Path  # noqa: PLC0415
-
-    import trimesh  # noqa: PLC0415
-
-    from .manifest import ManifestError, load_meta  # noqa: PLC0415
-
-    scan_dir = Path(scan_dir)
-    meta = load_meta(scan_dir)
-    ply = scan_dir / "scan.ply"
-    if not ply.is_file():
-        raise ManifestError(f"{ply}: scan not found")
-    try:
-        mesh = trimesh.load(ply, process=False, force="mesh")
-    except Exception as exc:  # trimesh raises many types on broken files
-        raise ManifestError(f"{ply}: cannot read PLY ({exc})") from None
-    V = np.asarray(mesh.vertices, float)
-    F = np.asarray(mesh.faces, np.int64)
-    if len(V) == 0 or len(F) == 0:
-        raise ManifestError(f"{ply}: empty or truncated mesh (no vertices or faces)")
-    if not np.isfinite(V).all():
-        raise ManifestError(f"{ply}: vertex coordinates contain NaN or infinity")
-    colors = None
-    if getattr(mesh.visual, "kind", None) == "vertex":
-        colors = np.asarray(mesh.visual.vertex_colors)[:, :3]
-    return V, F, colors, meta
-
-
 def run(scan_dir, template_dir, out_ply, out_json, **settings) -> dict:
     """Stage ``register_scan``: scan (file unit, any pose) -> template frame, cm."""
     from pathlib import Path  # noqa: PLC0415
 
     from .io import round_floats, write_json, write_ply  # noqa: PLC0415
+    from .manifest import load_scan  # noqa: PLC0415
 
     V, F, colors, meta = load_scan(scan_dir)
     with np.load(Path(template_dir) / "template.npz") as t:

@@ -14,7 +14,7 @@ import numpy as np
 import trimesh
 
 from .io import write_json
-from .manifest import ManifestError, load_meta
+from .manifest import load_scan
 
 UNIT_TO_CM = {"mm": 0.1, "cm": 1.0, "m": 100.0}
 
@@ -44,20 +44,8 @@ def summarize_scan(V: np.ndarray, F: np.ndarray, unit: str) -> dict:
 def run(scan_dir, out_json) -> dict:
     """Summarise ``scan_dir`` (scan.ply + meta.yaml) into ``out_json``."""
     scan_dir = Path(scan_dir)
-    meta = load_meta(scan_dir)
+    V, F, _, meta = load_scan(scan_dir)
     ply = scan_dir / "scan.ply"
-    if not ply.is_file():
-        raise ManifestError(f"{ply}: scan not found")
-    try:
-        mesh = trimesh.load(ply, process=False, force="mesh")
-    except Exception as exc:  # trimesh raises many types on broken files
-        raise ManifestError(f"{ply}: cannot read PLY: {exc}") from None
-    V = np.asarray(mesh.vertices, float)
-    F = np.asarray(mesh.faces, np.int64)
-    if len(V) == 0 or len(F) == 0:
-        raise ManifestError(f"{ply}: empty mesh")
-    if not np.isfinite(V).all():
-        raise ManifestError(f"{ply}: vertex coordinates contain NaN or infinity")
     unit = meta.get("units", "mm")
     summary = {"id": meta.get("id", scan_dir.name), "unit_in": unit, **summarize_scan(V, F, unit)}
     summary["sha256"] = hashlib.sha256(ply.read_bytes()).hexdigest()
