@@ -7,6 +7,13 @@ sizing:
   bolt_width: 37.88          # 1尺 narrow bolt (反物)
   formulas: {}               # e.g. {kitake: ratio_080, sodetake: ratio_03}; see kimono_pipeline.sizing.FORMULAS
 
+# clean_scan: the dress form's parts are known colours of the scanning set-up
+clean:
+  mannequin_colors: [[0.86, 0.76, 0.66], [0.18, 0.18, 0.2]]   # RGB in [0, 1]: skin, stand
+  color_tolerance: 0.06
+  min_component_fraction: 0.02   # of the largest component's faces
+  max_hole_edges: 30             # close holes smaller than any garment opening
+
 # register_scan: similarity into the template frame (scale = unit only), cm
 register:
   voxel: 1.5                 # ICP sampling

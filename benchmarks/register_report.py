@@ -1,4 +1,5 @@
-"""register_scan on every shipped scan against its true pose.
+"""clean_scan then register_scan (as the workflow runs them) on every shipped scan,
+against its true pose.
 
 Run: .venv/bin/python benchmarks/register_report.py
 Prints per scan: time, ICP fitness and inlier RMSE, rotation error (deg) and
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from kimono_pipeline.clean import run as clean
 from kimono_pipeline.manifest import load_manifest
 from kimono_pipeline.register import run
 
@@ -20,8 +22,9 @@ times = []
 with tempfile.TemporaryDirectory() as tmp:
     for row in load_manifest(RAW / "manifest.tsv"):
         d = RAW / row["id"]
+        cfig = clean(d, Path(tmp) / "c.ply", Path(tmp) / "c.json")
         t0 = time.perf_counter()
-        fig = run(d, RAW / "template", Path(tmp) / "r.ply", Path(tmp) / "r.json")
+        fig = run(d, RAW / "template", Path(tmp) / "r.ply", Path(tmp) / "r.json", ply=Path(tmp) / "c.ply")
         times.append(time.perf_counter() - t0)
         pose = np.array(json.loads((d / "truth" / "pose.json").read_text())["matrix"])
         C = np.array(fig["matrix_scan_to_template"]) @ pose
@@ -31,6 +34,8 @@ with tempfile.TemporaryDirectory() as tmp:
         print(
             f"{row['id']:12s} {times[-1]:.1f}s fitness {fig['fitness']:.3f} "
             f"rmse {fig['inlier_rmse_cm']:.2f} cm rot_err {rot:.2f} deg "
-            f"surface_displacement mean {err.mean():.2f} max {err.max():.2f} cm"
+            f"surface_displacement mean {err.mean():.2f} max {err.max():.2f} cm "
+            f"(clean: {cfig['mannequin_vertices_removed']} mannequin vertices, "
+            f"{cfig['components_removed']} components, {cfig['holes_closed']} holes closed)"
         )
 print(f"register_s_median: {np.median(times):.2f}")

@@ -53,10 +53,14 @@ def main(argv=None) -> int:
     p.add_argument("--scan", required=True)
     p.add_argument("--out", required=True)
 
-    p = sub.add_parser("register-scan", help="scan -> template frame and unit (cm)")
+    p = sub.add_parser("clean-scan", help="remove duplicates, mannequin parts, fragments")
+    p.add_argument("--scan", required=True, help="scan directory (scan.ply, meta.yaml)")
+    p.add_argument("--out", required=True, help="writes clean.ply and clean.json")
+
+    p = sub.add_parser("register-scan", help="clean, then scan -> template frame and unit (cm)")
     p.add_argument("--scan", required=True, help="scan directory (scan.ply, meta.yaml)")
     p.add_argument("--template", default="raw_scans/template")
-    p.add_argument("--out", required=True, help="writes registered.ply and register.json")
+    p.add_argument("--out", required=True, help="writes clean.ply/.json and registered.ply, register.json")
 
     a = ap.parse_args(argv)
     try:
@@ -114,13 +118,23 @@ def _dispatch(a) -> int:
             raise ValueError(f"{a.config}: key 'base_scan': {cfg['base_scan']!r} is not a manifest id")
         print(f"ok: {len(rows)} scans, {len(cfg['bodies'])} bodies")
         return 0
+    if a.cmd == "clean-scan":
+        from pathlib import Path
+
+        from .clean import run as run_clean
+
+        out = Path(a.out)
+        print(json.dumps(run_clean(a.scan, out / "clean.ply", out / "clean.json")))
+        return 0
     if a.cmd == "register-scan":
         from pathlib import Path
 
+        from .clean import run as run_clean
         from .register import run
 
         out = Path(a.out)
-        fig = run(a.scan, a.template, out / "registered.ply", out / "register.json")
+        run_clean(a.scan, out / "clean.ply", out / "clean.json")
+        fig = run(a.scan, a.template, out / "registered.ply", out / "register.json", ply=out / "clean.ply")
         print(json.dumps({k: fig[k] for k in ("unit", "fitness", "inlier_rmse_cm", "yaw_deg")}))
         return 0
     if a.cmd == "summarize-scan":

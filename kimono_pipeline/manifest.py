@@ -115,7 +115,7 @@ def load_meta(scan_dir) -> dict:
     return meta
 
 
-def load_scan(scan_dir):
+def load_scan(scan_dir, ply=None):
     """Vertices, faces, colours and meta of a scan directory, checked.
 
     Raises :class:`ManifestError` naming the file for
@@ -126,7 +126,7 @@ def load_scan(scan_dir):
 
     scan_dir = Path(scan_dir)
     meta = load_meta(scan_dir)
-    ply = scan_dir / "scan.ply"
+    ply = Path(ply) if ply is not None else scan_dir / "scan.ply"
     if not ply.is_file():
         raise ManifestError(f"{ply}: scan not found")
     try:

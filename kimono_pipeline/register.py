@@ -1,8 +1,9 @@
 """Register a scan into the template frame and unit (a similarity; scale = unit only).
 
 Uses only what a real scan offers (design.md "Frames and comparisons"): the
-upright axis (the scanner tilts by a few degrees at most), the floor (the
-lowest points are the stand's base), and the garment's shape. Yaw is unknown:
+upright axis (the scanner tilts by a few degrees at most), the hem (worn just
+above the floor, so at the same height for every size), and the garment's
+shape. It expects a cleaned scan (``clean_scan``: no stand below the hem). Yaw is unknown:
 several yaw hypotheses are each refined by rigid point-to-plane ICP against
 points sampled on the base template; the best fitness (then RMSE) wins and a
 robust (Tukey) ICP refines it. The scale is the unit conversion and is never
@@ -87,7 +88,7 @@ def register(
         raise RegistrationError(f"unit {unit!r} is not mm, cm or m")
     scale = UNIT_TO_CM[unit]
     P = np.asarray(V, float) * scale
-    # prior: up is the scan's +Y (tilt <= a few degrees); the floor is the lowest point
+    # prior: up is the scan's +Y (tilt <= a few degrees); the hem is the lowest point
     floor = np.percentile(P[:, 1], 0.2)
     centre = np.array([np.median(P[:, 0]), floor, np.median(P[:, 2])])
     T0 = np.eye(4)
@@ -125,10 +126,11 @@ def register(
         )
     T = np.array(r.transformation)
     # ICP slides a kimono of another size to overlap the base template; the pose
-    # the scanner applied is fixed instead by the floor (the stand's base is at
-    # y = 0) and the left-right symmetry of the sleeves (the axis is x = 0)
+    # the scanner applied is fixed instead by the hem (worn just above the floor,
+    # at the same height for every size: the template's lowest point) and the
+    # left-right symmetry of the sleeves (the axis is x = 0)
     Q = P @ T[:3, :3].T + T[:3, 3]
-    T[1, 3] -= np.percentile(Q[:, 1], 0.05)
+    T[1, 3] -= np.percentile(Q[:, 1], 0.05) - float(np.min(template_V[:, 1]))
     lo, hi = np.percentile(Q[:, 0], [0.05, 99.95])
     T[0, 3] -= 0.5 * (lo + hi)
     M = T @ np.diag([scale, scale, scale, 1.0])
@@ -147,20 +149,23 @@ def register(
     }
 
 
-def run(scan_dir, template_dir, out_ply, out_json, **settings) -> dict:
-    """Stage ``register_scan``: scan (file unit, any pose) -> template frame, cm."""
+def run(scan_dir, template_dir, out_ply, out_json, *, ply=None, **settings) -> dict:
+    """Stage ``register_scan``: scan (file unit, any pose) -> template frame, cm.
+
+    ``ply`` replaces ``scan_dir/scan.ply`` (the workflow passes the cleaned scan;
+    the unit still comes from ``scan_dir/meta.yaml``)."""
     from pathlib import Path  # noqa: PLC0415
 
     from .io import round_floats, write_json, write_ply  # noqa: PLC0415
     from .manifest import load_scan  # noqa: PLC0415
 
-    V, F, colors, meta = load_scan(scan_dir)
+    V, F, colors, meta = load_scan(scan_dir, ply)
     with np.load(Path(template_dir) / "template.npz") as t:
         TV, TF = t["V"], t["F"]
     try:
         r = register(V, meta.get("units"), TV, TF, settings=RegisterSettings(**settings))
     except RegistrationError as exc:
-        raise RegistrationError(f"{Path(scan_dir) / 'scan.ply'}: {exc}") from None
+        raise RegistrationError(f"{ply or Path(scan_dir) / 'scan.ply'}: {exc}") from None
     # rounded: open3d's parallel sums differ in the last bits from run to run
     M = np.round(r["matrix"], 9)
     Vt = V @ M[:3, :3].T + M[:3, 3]

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from kimono_pipeline.clean import run as clean
 from kimono_pipeline.io import write_ply, write_text
 from kimono_pipeline.manifest import ManifestError
 from kimono_pipeline.register import RegistrationError, run
@@ -27,7 +28,8 @@ def _errors(scan_id, figures):
 
 @pytest.mark.parametrize("scan_id", ["base_9AR", "petite_7AP", "tall_9AT"])
 def test_registration_undoes_the_scanner_pose(tmp_path, scan_id):
-    fig = run(RAW / scan_id, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json")
+    clean(RAW / scan_id, tmp_path / "c.ply", tmp_path / "c.json")
+    fig = run(RAW / scan_id, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
     rot, d = _errors(scan_id, fig)
     # measured 0.00-0.13 deg and 0.10-0.34 cm mean on the shipped scans
     assert rot < 0.5
@@ -47,8 +49,11 @@ def _copy_scan(tmp_path, scan_id="base_9AR"):
 
 
 def test_metres_without_units_and_any_yaw_give_the_same_registration(tmp_path):
-    run(RAW / "base_9AR", TEMPLATE, tmp_path / "a.ply", tmp_path / "a.json")
-    d, V, F, C = _copy_scan(tmp_path)
+    clean(RAW / "base_9AR", tmp_path / "c.ply", tmp_path / "c.json")
+    run(RAW / "base_9AR", TEMPLATE, tmp_path / "a.ply", tmp_path / "a.json", ply=tmp_path / "c.ply")
+    d, _, _, _ = _copy_scan(tmp_path)
+    m = trimesh.load(tmp_path / "c.ply", process=False)
+    V, F, C = np.asarray(m.vertices), np.asarray(m.faces), np.asarray(m.visual.vertex_colors)[:, :3]
     a = np.radians(137.0)
     R = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
     write_ply(d / "scan.ply", (V @ R.T) / 1000.0, F, C)

@@ -29,7 +29,8 @@ def test_main_job_summarises_every_scan_and_sizes_every_body(work):
     assert all(int(line.split("\t")[2]) > 50_000 for line in table[1:])
     assert len(list((work / "results/size_body").glob("*.json"))) == 6
     assert len(list((work / "results/register_scan").glob("*.ply"))) == 11
-    for rule in ("summarize_scan", "size_body", "register_scan"):
+    assert len(list((work / "results/clean_scan").glob("*.ply"))) == 11
+    for rule in ("summarize_scan", "size_body", "clean_scan", "register_scan"):
         assert any((work / "logs" / rule).iterdir())
         assert any((work / "benchmarks/rule_benchmarks" / rule).iterdir())
     again = subprocess.run(SNAKEMAKE + ["--cores", "2", "-n"], cwd=work, capture_output=True, text=True)

@@ -29,9 +29,28 @@ rule summarize_scans:
         "../scripts/summarize_scans.py"
 
 
-rule register_scan:
+rule clean_scan:
     input:
         unpack(scan_files),
+        code=PACKAGE,
+    output:
+        ply="results/clean_scan/{scan}.ply",
+        figures="results/clean_scan/{scan}.json",
+    log:
+        "logs/clean_scan/{scan}.log",
+    benchmark:
+        "benchmarks/rule_benchmarks/clean_scan/{scan}.tsv"
+    params:
+        scan_dir=lambda wc: f"{RAW}/{wc.scan}",
+        settings=config["clean"],
+    script:
+        "../scripts/clean_scan.py"
+
+
+rule register_scan:
+    input:
+        meta=lambda wc: f"{RAW}/{wc.scan}/meta.yaml",
+        ply="results/clean_scan/{scan}.ply",
         template=f"{config['template']}/template.npz",
         code=PACKAGE,
     output:

@@ -13,6 +13,16 @@ properties:
         type: object
         additionalProperties: {type: string}
     additionalProperties: false
+  clean:
+    type: object
+    properties:
+      mannequin_colors:
+        type: array
+        items: {type: array, items: {type: number, minimum: 0, maximum: 1}, minItems: 3, maxItems: 3}
+      color_tolerance: {type: number, minimum: 0}
+      min_component_fraction: {type: number, minimum: 0, maximum: 1}
+      max_hole_edges: {type: integer, minimum: 0}
+    additionalProperties: false
   register:
     type: object
     properties:
@@ -39,5 +49,5 @@ properties:
         neck: {type: number}
       required: [name, height, bust, waist, hip]
       additionalProperties: false
-required: [manifest, template, base_scan, sizing, register, bodies]
+required: [manifest, template, base_scan, sizing, clean, register, bodies]
 additionalProperties: false

@@ -8,6 +8,7 @@ fig = run(
     snakemake.params.template_dir,
     snakemake.output.ply,
     snakemake.output.figures,
+    ply=snakemake.input.ply,
     **dict(snakemake.params.settings),
 )
 logging.info("fitness %.3f rmse %.3f cm yaw %.1f deg", fig["fitness"], fig["inlier_rmse_cm"], fig["yaw_deg"])

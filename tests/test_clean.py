@@ -1,0 +1,40 @@
+"""clean_scan against the true kimono surface of the shipped scans."""
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+from kimono_pipeline.clean import run
+from tests.conftest import RAW
+
+
+def _distances(points, mesh_V, mesh_F):
+    import open3d as o3d
+
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(
+        o3d.core.Tensor(np.asarray(mesh_V, np.float32)), o3d.core.Tensor(np.asarray(mesh_F, np.uint32))
+    )
+    return scene.compute_distance(o3d.core.Tensor(np.asarray(points, np.float32))).numpy()
+
+
+@pytest.mark.parametrize("scan_id", ["base_9AR", "LL_15AR"])
+def test_cleaning_keeps_the_garment_and_nothing_else(tmp_path, scan_id):
+    d = RAW / scan_id
+    fig = run(d, tmp_path / "c.ply", tmp_path / "c.json")
+    m = trimesh.load(tmp_path / "c.ply", process=False)
+    inv = np.linalg.inv(np.array(json.loads((d / "truth" / "pose.json").read_text())["matrix"]))
+    V = np.asarray(m.vertices) @ inv[:3, :3].T + inv[:3, 3]  # template frame, cm
+    truth = trimesh.load(d / "truth" / "kimono_surface.ply", process=False)
+    dist = _distances(V, truth.vertices, truth.faces)
+    # measured: 0 of 58k vertices beyond 1 cm, p99 0.31-0.36 cm
+    assert (dist > 1.0).mean() < 1e-3
+    assert np.percentile(dist, 99) < 0.6
+    samples, _ = trimesh.sample.sample_surface(truth, 20_000, seed=0)
+    coverage = (_distances(samples, V, m.faces) < 1.0).mean()
+    assert coverage > 0.97  # measured 0.992-0.995
+    assert fig["two_manifold"] and fig["non_manifold_edges"] == 0
+    assert fig["components_removed"] >= 4  # the scanner's floating fragments at least
+    assert json.loads((tmp_path / "c.json").read_text())["vertices_out"] == len(m.vertices)
