@@ -293,11 +293,6 @@ def _max_hip() -> float:
     return (2 * 6.0 + 1.0 + 4 * SUN - MIN_WRAP_EASE) / 0.25
 
 
-def max_yuki(bolt_width: float = BOLT_WIDTH) -> float:
-    """Largest 裄 a bolt of ``bolt_width`` cm can give, cm."""
-    return (bolt_width - SA_SODETSUKE - SA_SODEGUCHI) + (bolt_width - SA_SENUI - SA_WAKI_MIN)
-
-
 def run(body: dict, out_json, *, bolt_width: float = BOLT_WIDTH, formulas: dict | None = None):
     """Stage ``size_body``: a config body -> its tailoring dimensions JSON (cm)."""
     from .io import write_json  # noqa: PLC0415
