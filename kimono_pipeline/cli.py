@@ -62,6 +62,20 @@ def main(argv=None) -> int:
     p.add_argument("--template", default="raw_scans/template")
     p.add_argument("--out", required=True, help="writes clean.ply/.json and registered.ply, register.json")
 
+    p = sub.add_parser("correspond-scan", help="template deformed onto a registered scan (cm)")
+    p.add_argument("--registered", required=True, help="registered scan PLY (cm, template frame)")
+    p.add_argument("--template", default="raw_scans/template")
+    p.add_argument("--out", required=True, help="writes corresponded.ply and correspond.json")
+
+    p = sub.add_parser("process-scan", help="clean, register and correspond one scan directory")
+    p.add_argument("--scan", required=True, help="scan directory (scan.ply, meta.yaml)")
+    p.add_argument("--template", default="raw_scans/template")
+    p.add_argument(
+        "--out",
+        required=True,
+        help="writes clean.ply, registered.ply, corresponded.ply and clean/register/correspond.json",
+    )
+
     a = ap.parse_args(argv)
     try:
         return _dispatch(a)
@@ -136,6 +150,22 @@ def _dispatch(a) -> int:
         run_clean(a.scan, out / "clean.ply", out / "clean.json")
         fig = run(a.scan, a.template, out / "registered.ply", out / "register.json", ply=out / "clean.ply")
         print(json.dumps({k: fig[k] for k in ("unit", "fitness", "inlier_rmse_cm", "yaw_deg")}))
+        return 0
+    if a.cmd in ("correspond-scan", "process-scan"):
+        from pathlib import Path
+
+        from .correspond import run as run_correspond
+
+        out = Path(a.out)
+        registered = Path(a.registered) if a.cmd == "correspond-scan" else out / "registered.ply"
+        if a.cmd == "process-scan":
+            from .clean import run as run_clean
+            from .register import run as run_register
+
+            run_clean(a.scan, out / "clean.ply", out / "clean.json")
+            run_register(a.scan, a.template, registered, out / "register.json", ply=out / "clean.ply")
+        fig = run_correspond(registered, a.template, out / "corresponded.ply", out / "correspond.json")
+        print(json.dumps({k: fig[k] for k in ("surface_distance_cm", "openings_used")}))
         return 0
     if a.cmd == "summarize-scan":
         from .summary import run

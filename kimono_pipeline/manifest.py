@@ -115,6 +115,30 @@ def load_meta(scan_dir) -> dict:
     return meta
 
 
+def load_ply(ply, error=None):
+    """``(mesh, V (n, 3) float, F (m, 3) int)`` of a PLY, loaded with
+    ``process=False``; a missing, unreadable, empty or non-finite file raises
+    ``error`` (default :class:`ManifestError`) naming the file."""
+    import numpy as np  # noqa: PLC0415
+    import trimesh  # noqa: PLC0415
+
+    error = error or ManifestError
+    ply = Path(ply)
+    if not ply.is_file():
+        raise error(f"{ply}: scan not found")
+    try:
+        mesh = trimesh.load(ply, process=False, force="mesh")
+    except Exception as exc:  # trimesh raises many types on broken files
+        raise error(f"{ply}: cannot read PLY ({exc})") from None
+    V = np.asarray(mesh.vertices, float)
+    F = np.asarray(mesh.faces, np.int64)
+    if len(V) == 0 or len(F) == 0:
+        raise error(f"{ply}: empty or truncated mesh (no vertices or faces)")
+    if not np.isfinite(V).all():
+        raise error(f"{ply}: vertex coordinates contain NaN or infinity")
+    return mesh, V, F
+
+
 def load_scan(scan_dir, ply=None):
     """Vertices, faces, colours and meta of a scan directory, checked.
 
@@ -122,23 +146,11 @@ def load_scan(scan_dir, ply=None):
     a missing, empty, truncated or non-finite scan.
     """
     import numpy as np  # noqa: PLC0415
-    import trimesh  # noqa: PLC0415
 
     scan_dir = Path(scan_dir)
     meta = load_meta(scan_dir)
     ply = Path(ply) if ply is not None else scan_dir / "scan.ply"
-    if not ply.is_file():
-        raise ManifestError(f"{ply}: scan not found")
-    try:
-        mesh = trimesh.load(ply, process=False, force="mesh")
-    except Exception as exc:  # trimesh raises many types on broken files
-        raise ManifestError(f"{ply}: cannot read PLY ({exc})") from None
-    V = np.asarray(mesh.vertices, float)
-    F = np.asarray(mesh.faces, np.int64)
-    if len(V) == 0 or len(F) == 0:
-        raise ManifestError(f"{ply}: empty or truncated mesh (no vertices or faces)")
-    if not np.isfinite(V).all():
-        raise ManifestError(f"{ply}: vertex coordinates contain NaN or infinity")
+    mesh, V, F = load_ply(ply)
     colors = None
     if getattr(mesh.visual, "kind", None) == "vertex":
         colors = np.asarray(mesh.visual.vertex_colors)[:, :3]
