@@ -15,5 +15,5 @@ include: "workflow/rules/bodies.smk"
 rule all:
     input:
         "results/summarize_scans/summary.tsv",
-        expand("results/register_scan/{scan}.json", scan=SCAN_IDS),
+        expand("results/correspond_scan/{scan}.ply", scan=SCAN_IDS),
         expand("results/size_body/{body}.json", body=BODY_NAMES),

@@ -24,6 +24,15 @@ register:
   min_fitness: 0.6           # below: the job fails and says why
   max_rmse: 1.2
 
+# correspond_scan: the base template deformed onto each registered scan, cm
+# (kimono_pipeline.correspond.CorrespondSettings has the rest of the knobs)
+correspond:
+  stiffness: [100, 30, 10, 3, 1]    # ASAP weight per level, stiff to soft
+  reject: [3.0, 2.5, 2.0, 1.5, 1.0]  # far-match distance per level
+  iterations: 8                      # per level
+  landmark_openings: [hem, fold, neck, cuff_L, cuff_R]
+  max_surface_distance: 0.5          # mean; above: the job fails (not this garment)
+
 # Bodies to fit (issue: fitting). Measurements of the wearer, cm.
 bodies:
   - {name: petite, height: 148, bust: 79, waist: 60, hip: 86, yuki: 61}

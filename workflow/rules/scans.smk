@@ -66,3 +66,22 @@ rule register_scan:
         settings=config["register"],
     script:
         "../scripts/register_scan.py"
+
+
+rule correspond_scan:
+    input:
+        ply="results/register_scan/{scan}.ply",
+        template=f"{config['template']}/template.npz",
+        code=PACKAGE,
+    output:
+        ply="results/correspond_scan/{scan}.ply",
+        figures="results/correspond_scan/{scan}.json",
+    log:
+        "logs/correspond_scan/{scan}.log",
+    benchmark:
+        "benchmarks/rule_benchmarks/correspond_scan/{scan}.tsv"
+    params:
+        template_dir=config["template"],
+        settings=config["correspond"],
+    script:
+        "../scripts/correspond_scan.py"

@@ -34,6 +34,18 @@ properties:
       min_fitness: {type: number, minimum: 0, maximum: 1}
       max_rmse: {type: number, exclusiveMinimum: 0}
     additionalProperties: false
+  correspond:
+    type: object
+    properties:
+      stiffness: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1}
+      reject: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1}
+      iterations: {type: integer, minimum: 1}
+      landmark_openings:
+        type: array
+        items: {enum: [hem, fold, neck, cuff_L, cuff_R, underarm_L, underarm_R]}
+        contains: {const: hem}
+      max_surface_distance: {type: number, exclusiveMinimum: 0}
+    additionalProperties: false
   bodies:
     type: array
     minItems: 1
@@ -49,5 +61,5 @@ properties:
         neck: {type: number}
       required: [name, height, bust, waist, hip]
       additionalProperties: false
-required: [manifest, template, base_scan, sizing, clean, register, bodies]
+required: [manifest, template, base_scan, sizing, clean, register, correspond, bodies]
 additionalProperties: false
