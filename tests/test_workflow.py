@@ -30,7 +30,13 @@ def test_main_job_summarises_every_scan_and_sizes_every_body(work):
     assert len(list((work / "results/size_body").glob("*.json"))) == 6
     assert len(list((work / "results/register_scan").glob("*.ply"))) == 11
     assert len(list((work / "results/clean_scan").glob("*.ply"))) == 11
-    for rule in ("summarize_scan", "size_body", "clean_scan", "register_scan"):
+    corresponded = sorted((work / "results/correspond_scan").glob("*.ply"))
+    assert len(corresponded) == 11
+    template = (work / "raw_scans/template/template.json").read_text()
+    n_template = int(template.split('"vertices":')[1].split("}")[0])
+    for ply in corresponded:  # the template's vertex count and order: header says so
+        assert f"element vertex {n_template}\n".encode() in ply.read_bytes()[:300]
+    for rule in ("summarize_scan", "size_body", "clean_scan", "register_scan", "correspond_scan"):
         assert any((work / "logs" / rule).iterdir())
         assert any((work / "benchmarks/rule_benchmarks" / rule).iterdir())
     again = subprocess.run(SNAKEMAKE + ["--cores", "2", "-n"], cwd=work, capture_output=True, text=True)

@@ -1,0 +1,111 @@
+"""process-scan (clean, register, correspond) on every shipped scan, against its truth.
+
+Run: .venv/bin/python benchmarks/correspond_report.py [--nricp SCAN_ID]
+
+Per scan: correspondence time, the per-vertex correspondence error (mm) against
+truth/correspondence.npy carried into the registered frame by the true pose and
+the registration (so the registration's own error does not count), the distance
+of the corresponded vertices to the scan (mm), and the relative error of every
+3D edge-set dimension against truth/dimensions.json. Targets (issue 3):
+correspondence mean <= 3 mm, p95 <= 8 mm, surface distance mean <= 1 mm,
+dimensions within 0.5 % mean and 1 % max, <= 20 s per scan.
+
+``--nricp ID`` also runs trimesh.registration.nricp_sumner (default steps) on
+the same registered scan and truth, from the same affine-free start (the
+template), and prints both times and both errors.
+"""
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from kimono_pipeline.clean import run as clean
+from kimono_pipeline.correspond import Corresponder
+from kimono_pipeline.manifest import load_manifest
+from kimono_pipeline.measure import UV_EDGE_SETS, dimensions
+from kimono_pipeline.register import run as register
+
+RAW = Path("raw_scans")
+
+
+def truth_in_registered_frame(scan_dir: Path, register_fig: dict) -> np.ndarray:
+    pose = np.array(json.loads((scan_dir / "truth" / "pose.json").read_text())["matrix"])
+    C = np.array(register_fig["matrix_scan_to_template"]) @ pose
+    return np.load(scan_dir / "truth" / "correspondence.npy").astype(float) @ C[:3, :3].T + C[:3, 3]
+
+
+def errors(X, true, edges, true_dims):
+    e = np.linalg.norm(X - true, axis=1) * 10.0
+    md = dimensions(X, edges)
+    rel = {k: 100.0 * abs(md[k] / true_dims[k] - 1.0) for k in md}
+    return e, rel
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--nricp", default=None, help="scan id for the trimesh nricp_sumner comparison")
+    ap.add_argument("--only", default=None, help="comma-separated scan ids")
+    a = ap.parse_args()
+    with np.load(RAW / "template" / "template.npz") as t:
+        TV, TF, fp, names = t["V"], t["F"], t["face_part"], [str(p) for p in t["part_names"]]
+        edges = {k[6:]: t[k] for k in t.files if k.startswith("edges_") and k[6:] not in UV_EDGE_SETS}
+    co = Corresponder(TV, TF, fp, names)
+    rows, times = [], []
+    ids = a.only.split(",") if a.only else [r["id"] for r in load_manifest(RAW / "manifest.tsv")]
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for sid in ids:
+            d = RAW / sid
+            clean(d, tmp / "c.ply", tmp / "c.json")
+            rfig = register(d, RAW / "template", tmp / "r.ply", tmp / "r.json", ply=tmp / "c.ply")
+            m = trimesh.load(tmp / "r.ply", process=False)
+            V, F = np.asarray(m.vertices, float), np.asarray(m.faces)
+            t0 = time.perf_counter()
+            X, fig = co.fit(V, F)
+            times.append(time.perf_counter() - t0)
+            true = truth_in_registered_frame(d, rfig)
+            true_dims = json.loads((d / "truth" / "dimensions.json").read_text())
+            e, rel = errors(X, true, edges, true_dims)
+            worst = max(rel, key=rel.get)
+            surf = fig["surface_distance_cm"]["mean"] * 10.0
+            rows.append((e.mean(), np.percentile(e, 95), surf, np.mean(list(rel.values())), rel[worst]))
+            print(
+                f"{sid:12s} {times[-1]:5.1f} s  correspondence mean {e.mean():5.2f} p95 {np.percentile(e, 95):5.2f}"
+                f" max {e.max():5.1f} mm  surface {surf:.2f} mm  dims mean {rows[-1][3]:.2f}% "
+                f"max {rel[worst]:.2f}% ({worst})  openings {','.join(fig['openings_used'])}",
+                flush=True,
+            )
+            if sid == a.nricp:
+                nricp(TV, TF, V, F, true, edges, true_dims, times[-1], e, rel)
+    r = np.array(rows)
+    print(
+        f"over {len(rows)} scans: correspondence mean {r[:, 0].mean():.2f} mm (worst scan {r[:, 0].max():.2f}),"
+        f" p95 {r[:, 1].mean():.2f} (worst {r[:, 1].max():.2f}), surface {r[:, 2].mean():.2f} mm,"
+        f" dims mean {r[:, 3].mean():.2f}%, max {r[:, 4].max():.2f}%; time median {np.median(times):.1f} s"
+    )
+
+
+def nricp(TV, TF, V, F, true, edges, true_dims, own_s, own_e, own_rel):
+    from trimesh.registration import nricp_sumner
+
+    src = trimesh.Trimesh(TV.copy(), TF, process=False)
+    tgt = trimesh.Trimesh(V.copy(), F, process=False)
+    t0 = time.perf_counter()
+    Xn = nricp_sumner(src, tgt)
+    dt = time.perf_counter() - t0
+    e, rel = errors(np.asarray(Xn), true, edges, true_dims)
+    for name, s, ee, rr in (("own", own_s, own_e, own_rel), ("nricp_sumner", dt, e, rel)):
+        print(
+            f"  {name:13s} {s:6.1f} s  correspondence mean {ee.mean():5.2f} p95 {np.percentile(ee, 95):5.2f} mm"
+            f"  dims mean {np.mean(list(rr.values())):.2f}%"
+        )
+    print(f"  speed-up {dt / own_s:.1f}x")
+
+
+if __name__ == "__main__":
+    main()

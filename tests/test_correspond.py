@@ -1,0 +1,147 @@
+"""correspond_scan: template -> registered scan, against the generator's truth.
+
+Bounds: the issue's figures are 3 mm mean / 8 mm p95 of correspondence error;
+what the method reaches today is printed by benchmarks/correspond_report.py.
+The bounds below sit just above today's measured values (given per test), so
+a regression fails them.
+"""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from kimono_pipeline.clean import run as clean
+from kimono_pipeline.correspond import (
+    CorrespondError,
+    closest_on_segments,
+    run,
+    smooth_loop,
+    template_openings,
+)
+from kimono_pipeline.io import write_ply, write_text
+from kimono_pipeline.register import run as register
+
+RAW = Path(__file__).resolve().parents[1] / "raw_scans"
+TEMPLATE = RAW / "template"
+
+
+def _template():
+    with np.load(TEMPLATE / "template.npz") as t:
+        dims = json.loads(str(t["dims_json"]))
+        return t["V"], t["F"], t["face_part"], [str(p) for p in t["part_names"]], dims
+
+
+def test_closest_point_on_segments_is_exact():
+    A = np.array([[0.0, 0, 0], [10, 0, 0]])
+    B = np.array([[10.0, 0, 0], [10, 10, 0]])
+    Q = np.array([[3.0, 2, 0], [12, 5, 1], [-4, -3, 0], [11, 12, 0]])
+    want = np.array([[3.0, 0, 0], [10, 5, 0], [0, 0, 0], [10, 10, 0]])
+    np.testing.assert_allclose(closest_on_segments(Q, A, B), want, atol=1e-12)
+
+
+def test_loop_smoothing_shrinks_a_circle_as_a_gaussian_does():
+    r, sigma = 20.0, 1.0
+    a = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    P = np.c_[r * np.cos(a), r * np.sin(a), np.zeros_like(a)]
+    got = np.linalg.norm(smooth_loop(P, sigma)[:, :2], axis=1)
+    # a Gaussian of sigma (arc length) on a circle scales the radius by exp(-sigma^2 / 2r^2)
+    np.testing.assert_allclose(got, r * np.exp(-(sigma**2) / (2 * r**2)), rtol=1e-4)
+
+
+def test_template_openings_are_the_garment_openings():
+    V, F, fp, names, dims = _template()
+    op = template_openings(V, F, fp, names)
+    assert set(op) == {"hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R", "skirt_top"}
+
+    def length(L):
+        return np.linalg.norm(V[L] - np.roll(V[L], -1, axis=0), axis=1).sum()
+
+    for side in "LR":  # a cuff opening is both edges of 袖口
+        assert length(op[f"cuff_{side}"]) == pytest.approx(2 * dims["sodeguchi"], rel=0.01)
+    assert np.ptp(V[op["hem"], 1]) < 1e-6 and V[op["hem"], 1].max() < 3.0  # the hem, just above the floor
+    assert V[op["fold"], 1].mean() == pytest.approx(88.05, abs=0.5)  # the ohashori fold edge
+
+
+@pytest.mark.parametrize(("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 2.6, 7.0), ("S_7AR", 6.0, 19.5)])
+def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
+    # measured (benchmarks/correspond_report.py): L_11AR 2.22 / 6.01 mm, S_7AR 5.34 / 17.95 mm
+    d = RAW / scan_id
+    clean(d, tmp_path / "c.ply", tmp_path / "c.json")
+    rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
+    fig = run(tmp_path / "r.ply", TEMPLATE, tmp_path / "x.ply", tmp_path / "x.json")
+    X = np.asarray(trimesh.load(tmp_path / "x.ply", process=False).vertices, float)
+    pose = np.array(json.loads((d / "truth" / "pose.json").read_text())["matrix"])
+    C = np.array(rfig["matrix_scan_to_template"]) @ pose
+    true = np.load(d / "truth" / "correspondence.npy").astype(float) @ C[:3, :3].T + C[:3, 3]
+    e = np.linalg.norm(X - true, axis=1) * 10.0
+    assert e.mean() < mean_mm and np.percentile(e, 95) < p95_mm
+    assert fig["surface_distance_cm"]["mean"] < 0.05  # cm; measured 0.02-0.06
+    assert fig["openings_used"] == ["hem", "fold", "neck", "cuff_L", "cuff_R"]
+    assert json.loads((tmp_path / "x.json").read_text())["unit"] == "cm"
+
+
+def test_same_scan_in_metres_and_turned_gives_the_same_mesh(tmp_path):
+    """process-scan of a copy in metres, without units, turned by 137 deg, with
+    extra floating fragments: the same corresponded mesh within 2 mm mean."""
+    exe = [sys.executable, "-m", "kimono_pipeline.cli", "process-scan", "--template", str(TEMPLATE)]
+    subprocess.run([*exe, "--scan", str(RAW / "base_9AR"), "--out", str(tmp_path / "a")], check=True)
+    d = tmp_path / "copy"
+    d.mkdir()
+    write_text(d / "meta.yaml", (RAW / "base_9AR" / "meta.yaml").read_text().replace('units: "mm"\n', ""))
+    m = trimesh.load(RAW / "base_9AR" / "scan.ply", process=False)
+    V, F, C = np.asarray(m.vertices, float), np.asarray(m.faces), np.asarray(m.visual.vertex_colors)[:, :3]
+    a = np.radians(137.0)
+    R = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
+    blob = trimesh.creation.icosphere(subdivisions=2, radius=30.0)  # mm: floating fragments
+    for k, c in enumerate([(400.0, 900.0, 0.0), (-500.0, 300.0, 200.0)]):
+        F = np.r_[F, blob.faces + len(V)]
+        V = np.r_[V, blob.vertices + c]
+        C = np.r_[C, np.full((len(blob.vertices), 3), 90 + 40 * k, np.uint8)]
+    write_ply(d / "scan.ply", (V @ R.T) / 1000.0, F, C)
+    subprocess.run([*exe, "--scan", str(d), "--out", str(tmp_path / "b")], check=True)
+    A = trimesh.load(tmp_path / "a" / "corresponded.ply", process=False).vertices
+    B = trimesh.load(tmp_path / "b" / "corresponded.ply", process=False).vertices
+    assert np.linalg.norm(A - B, axis=1).mean() < 0.2  # cm
+
+
+def test_reruns_are_byte_identical(tmp_path):
+    clean(RAW / "S_7AR", tmp_path / "c.ply", tmp_path / "c.json")
+    register(RAW / "S_7AR", TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
+    for k in "ab":
+        run(tmp_path / "r.ply", TEMPLATE, tmp_path / f"{k}.ply", tmp_path / f"{k}.json")
+    assert (tmp_path / "a.ply").read_bytes() == (tmp_path / "b.ply").read_bytes()
+    assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
+
+
+def test_a_closed_surface_and_broken_files_are_refused(tmp_path):
+    s = trimesh.creation.icosphere(subdivisions=5, radius=70.0)
+    write_ply(tmp_path / "sphere.ply", s.vertices + [0, 75, 0], s.faces)
+    with pytest.raises(CorrespondError, match=r"sphere\.ply: .*no boundary"):
+        run(tmp_path / "sphere.ply", TEMPLATE, tmp_path / "x.ply", tmp_path / "x.json")
+    (tmp_path / "cut.ply").write_bytes((RAW / "base_9AR" / "scan.ply").read_bytes()[:5000])
+    with pytest.raises(CorrespondError, match=r"cut\.ply: (cannot read PLY|empty)"):
+        run(tmp_path / "cut.ply", TEMPLATE, tmp_path / "x.ply", tmp_path / "x.json")
+    with pytest.raises(CorrespondError, match=r"missing\.ply: scan not found"):
+        run(tmp_path / "missing.ply", TEMPLATE, tmp_path / "x.ply", tmp_path / "x.json")
+    assert not (tmp_path / "x.ply").exists() and not (tmp_path / "x.json").exists()
+
+
+def test_cli_process_scan_fails_cleanly_without_meta(tmp_path):
+    d = tmp_path / "scan"
+    d.mkdir()
+    shutil.copy(RAW / "base_9AR" / "scan.ply", d / "scan.ply")
+    cmd = [sys.executable, "-m", "kimono_pipeline.cli", "process-scan", "--scan", str(d)]
+    p = subprocess.run(
+        [*cmd, "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+    )
+    assert p.returncode == 2
+    assert "meta.yaml not found" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o" / "corresponded.ply").exists()
