@@ -27,10 +27,10 @@ register:
 # correspond_scan: the base template deformed onto each registered scan, cm
 # (kimono_pipeline.correspond.CorrespondSettings has the rest of the knobs)
 correspond:
-  stiffness: [100, 30, 10, 3, 1]    # ASAP weight per level, stiff to soft
-  reject: [3.0, 2.5, 2.0, 1.5, 1.0]  # far-match distance per level
-  iterations: 8                      # per level
-  landmark_openings: [hem, fold, neck, cuff_L, cuff_R]
+  stiffness: [300, 100, 30, 10, 3]  # ASAP weight per level, stiff to soft
+  reject: [3.0, 3.0, 2.5, 2.0, 1.5]  # far-match distance per level
+  iterations: 6                      # per level
+  landmark_openings: [hem, fold, neck, cuff_L, cuff_R, underarm_L, underarm_R]
   max_surface_distance: 0.5          # mean; above: the job fails (not this garment)
 
 # Bodies to fit (issue: fitting). Measurements of the wearer, cm.

@@ -53,8 +53,9 @@ def main():
     a = ap.parse_args()
     with np.load(RAW / "template" / "template.npz") as t:
         TV, TF, fp, names = t["V"], t["F"], t["face_part"], [str(p) for p in t["part_names"]]
+        uv = t["uv_corners"]
         edges = {k[6:]: t[k] for k in t.files if k.startswith("edges_") and k[6:] not in UV_EDGE_SETS}
-    co = Corresponder(TV, TF, fp, names)
+    co = Corresponder(TV, TF, fp, names, uv)  # the same settings as correspond.run
     rows, times = [], []
     ids = a.only.split(",") if a.only else [r["id"] for r in load_manifest(RAW / "manifest.tsv")]
     with tempfile.TemporaryDirectory() as tmp:
@@ -75,8 +76,9 @@ def main():
             surf = fig["surface_distance_cm"]["mean"] * 10.0
             rows.append((e.mean(), np.percentile(e, 95), surf, np.mean(list(rel.values())), rel[worst]))
             print(
-                f"{sid:12s} {times[-1]:5.1f} s  correspondence mean {e.mean():5.2f} p95 {np.percentile(e, 95):5.2f}"
-                f" max {e.max():5.1f} mm  surface {surf:.2f} mm  dims mean {rows[-1][3]:.2f}% "
+                f"{sid:12s} {times[-1]:5.1f} s  correspondence mean {e.mean():5.2f}"
+                f" p95 {np.percentile(e, 95):5.2f} max {e.max():5.1f} mm  surface {surf:.2f} mm"
+                f"  dims mean {rows[-1][3]:.2f}% "
                 f"max {rel[worst]:.2f}% ({worst})  openings {','.join(fig['openings_used'])}",
                 flush=True,
             )
@@ -84,7 +86,8 @@ def main():
                 nricp(TV, TF, V, F, true, edges, true_dims, times[-1], e, rel)
     r = np.array(rows)
     print(
-        f"over {len(rows)} scans: correspondence mean {r[:, 0].mean():.2f} mm (worst scan {r[:, 0].max():.2f}),"
+        f"over {len(rows)} scans: correspondence mean {r[:, 0].mean():.2f} mm"
+        f" (worst scan {r[:, 0].max():.2f}),"
         f" p95 {r[:, 1].mean():.2f} (worst {r[:, 1].max():.2f}), surface {r[:, 2].mean():.2f} mm,"
         f" dims mean {r[:, 3].mean():.2f}%, max {r[:, 4].max():.2f}%; time median {np.median(times):.1f} s"
     )
@@ -101,7 +104,8 @@ def nricp(TV, TF, V, F, true, edges, true_dims, own_s, own_e, own_rel):
     e, rel = errors(np.asarray(Xn), true, edges, true_dims)
     for name, s, ee, rr in (("own", own_s, own_e, own_rel), ("nricp_sumner", dt, e, rel)):
         print(
-            f"  {name:13s} {s:6.1f} s  correspondence mean {ee.mean():5.2f} p95 {np.percentile(ee, 95):5.2f} mm"
+            f"  {name:13s} {s:6.1f} s  correspondence mean {ee.mean():5.2f}"
+            f" p95 {np.percentile(ee, 95):5.2f} mm"
             f"  dims mean {np.mean(list(rr.values())):.2f}%"
         )
     print(f"  speed-up {dt / own_s:.1f}x")

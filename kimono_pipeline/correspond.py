@@ -7,21 +7,26 @@ any closest-point method), so the garment's own openings anchor it:
 
 1. **Openings.** The template's boundary loops are named by the parts they
    border (hem, ohashori fold edge, neckline, the two cuffs, the two openings
-   under the arms: 身八つ口 + 振り). The scan's boundary loops are matched to
-   them by shape (an assignment on the RMS distance between the loops, after a
-   size normalisation from the scan's extent), so small holes and fragments are
-   never mistaken for an opening.
-2. **Landmarks.** Each matched pair is projected on the template loop's plane,
-   replaced by its convex hull (a scan loop is ragged; the hull is not) and
-   parametrised by arc length from a point fixed by a geometric rule (the back
-   centre, or the top); every template loop vertex gets the scan point at its
-   own normalised arc length.
-3. **Affine start** from the landmarks (removes most of the size difference).
-4. **ASAP fit** (as-similar-as-possible: ARAP with a clamped per-face scale, on
-   the template's rest shape) of closest points on the scan with the landmarks
-   as soft constraints, a stiffness schedule from stiff to soft, a
-   normal-compatibility test and far-match rejection. Rejected matches pull a
-   vertex to where it is, so each level's matrix is constant and factorised once.
+   under the arms: 身八つ口 + 振り). The scan's boundary is smoothed and each
+   segment labelled with the nearest opening, or none (a hole). A scan loop may
+   so serve several openings (a hole that reached the fold edge) and an opening
+   may be seen only in part (a narrow gap the reconstruction closed).
+2. **Affine start**: the template is fitted by an affine to the labelled
+   boundary (closest points, relabelled twice as it gets closer).
+3. **ASAP fit** of the scan surface. The rest shape is the template with a
+   stretch along and across the bolt per part, measured on the current fit (a
+   kimono of another size is made of the same rectangles, longer or wider);
+   the ASAP term allows a clamped per-face scale beyond it. Matches are
+   point-to-plane, rejected when far, when the normals disagree or when they
+   fall on the scan's border; a scan -> template pull moves template edges out
+   to where the scan continues. The opening loops are soft landmarks (closest
+   point on their labelled scan boundary), except where the opening is
+   narrower than the scanner resolves. Stiffness goes from stiff to soft; each
+   level's system is solved by conjugate gradients preconditioned by a
+   factorisation made once per level.
+
+What this reaches against the generator's truth is printed by
+``benchmarks/correspond_report.py``.
 
 Units: cm, template frame, throughout (the input is ``register_scan``'s output).
 """
@@ -37,17 +42,6 @@ from scipy.sparse.linalg import splu
 #: The openings used as landmarks (named by :func:`template_openings`).
 OPENINGS = ("hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R")
 
-#: Directions (template frame) whose extreme point on an opening is a corner
-#: landmark: the V of the neckline, the two ends of each cuff opening and of
-#: each underarm opening (the armpit, the bottom of 身八つ口 / 振り).
-OPENING_CORNERS = {
-    "neck": [(0.0, -1.0, 0.0)],
-    "cuff_L": [(0.0, 1.0, 0.0), (0.0, -1.0, 0.0)],
-    "cuff_R": [(0.0, 1.0, 0.0), (0.0, -1.0, 0.0)],
-    "underarm_L": [(0.0, 1.0, 0.0), (0.0, -1.0, 0.0)],
-    "underarm_R": [(0.0, 1.0, 0.0), (0.0, -1.0, 0.0)],
-}
-
 
 class CorrespondError(ValueError):
     """The scan cannot be put into correspondence (e.g. an opening is missing)."""
@@ -57,17 +51,27 @@ class CorrespondError(ValueError):
 class CorrespondSettings:
     """Fit settings (lengths in cm)."""
 
-    stiffness: tuple = (100.0, 30.0, 10.0, 3.0, 1.0)  # ASAP weight per level
-    iterations: int = 8  # per level
-    reject: tuple = (3.0, 2.5, 2.0, 1.5, 1.0)  # far-match distance per level
+    #: ASAP weight per level, stiff to soft. On the 11 shipped scans 300 -> 3
+    #: gave 4.6 mm mean correspondence error, 100 -> 1 4.8 mm (the surface
+    #: slides where the scan has no anchor) and 1000 -> 10 6.5 mm.
+    stiffness: tuple = (300.0, 100.0, 30.0, 10.0, 3.0)
+    iterations: int = 6  # per level
+    reject: tuple = (3.0, 3.0, 2.5, 2.0, 1.5)  # far-match distance per level
     normal_dot: float = 0.5  # template and scan normals must agree this much
-    tangential: float = 0.2  # fraction of the tangential closest-point offset kept
+    tangential: float = 0.2  # weight of the tangential part of a match (point-to-plane: 0)
     landmark_weight: float = 10.0
-    corner_weight: float = 100.0
-    landmark_openings: tuple = ("hem", "fold", "neck", "cuff_L", "cuff_R")
-    affine_rest: bool = True
+    landmark_openings: tuple = ("hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R")
+    part_stretch_range: tuple = (0.8, 1.25)  # u/v stretch of a part the ASAP rest allows (needs uv)
+    stretch_order: int = 1  # 0: one u and one v stretch per group; 1: linear in the bolt position
+    merge_gap: float = 1.5  # cm: narrower parts of an opening count as closed in a scan
+    damping: float = 0.01  # pull of every vertex to where it is
+    cg_rtol: float = 1e-6
+    cg_maxiter: int = 200
+    coverage: float = 0.8  # weight of the scan -> template pull
+    coverage_points: float = 2.0  # scan points per vertex that make the pull fully trusted
+    coverage_samples_per_vertex: int = 2  # scan points used per template vertex
     scale_range: tuple = (0.85, 1.2)  # per-face scale the ASAP term allows
-    loop_smoothing: float = 1.0  # cm, Gaussian along a scan loop
+    loop_smoothing: float = 0.5  # cm, Gaussian along a scan loop
     affine_iterations: int = 10
     min_hole_length: float = 5.0  # cm: shorter scan boundary loops are ignored
     #: cm, per labelling round (body openings; all; all again): scan boundary
@@ -150,6 +154,33 @@ def smooth_loop(P: np.ndarray, sigma: float = 1.0) -> np.ndarray:
     return (W @ P) / W.sum(axis=1, keepdims=True)
 
 
+def loop_gaps(P: np.ndarray, *, window: float = 1.0, step: float = 0.1) -> np.ndarray:
+    """Width of the opening at each vertex of the closed loop ``P`` ((k, 3)):
+    the distance to the nearest point of the loop that runs the other way
+    (tangents more than 120 deg apart), beyond ``window`` of arc length. On a
+    slit it is the distance between its two edges; on a circle of radius r,
+    sqrt(3) r.
+
+    Returns
+    -------
+    (k,) float
+    """
+    Q = np.r_[P, P[:1]]
+    s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(Q, axis=0), axis=1))]
+    u = np.arange(0.0, s[-1], step)
+    R = np.stack([np.interp(u, s, Q[:, a]) for a in range(3)], axis=1)
+
+    def tangents(Y):
+        t = np.roll(Y, -1, axis=0) - np.roll(Y, 1, axis=0)
+        return t / np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-12)
+
+    D = np.linalg.norm(P[:, None] - R[None], axis=2)
+    arc = np.abs(s[:-1, None] - u[None])
+    arc = np.minimum(arc, s[-1] - arc)
+    D[(arc < window) | (tangents(P) @ tangents(R).T > -0.5)] = np.inf
+    return D.min(axis=1)
+
+
 def scan_boundary_segments(V: np.ndarray, F: np.ndarray, *, min_length: float, sigma: float):
     """Segments ``(a, b)`` ((s, 3) each) of the scan's boundary loops at least
     ``min_length`` long, each loop smoothed (:func:`smooth_loop`)."""
@@ -209,7 +240,7 @@ class Corresponder:
     part_names : sequence of str
     """
 
-    def __init__(self, V, F, face_part, part_names, *, settings: CorrespondSettings | None = None):
+    def __init__(self, V, F, face_part, part_names, uv=None, *, settings: CorrespondSettings | None = None):
         from .arap import _cot_weights  # noqa: PLC0415
 
         self.V = np.asarray(V, float)
@@ -237,8 +268,59 @@ class Corresponder:
         cols = np.concatenate([np.arange(3 * m), np.arange(3 * m)])
         vals = np.concatenate([np.ones(3 * m), -np.ones(3 * m)])
         self.D = sp.csr_matrix((vals, (rows, cols)), shape=(n, 3 * m))
+        self._init_stretch_groups(uv, face_part)
         # vertex <- face incidence for area-weighted vertex normals
         self.VF = sp.csr_matrix((np.ones(3 * m), (F_.T.ravel(), np.tile(np.arange(m), 3))), shape=(n, m))
+
+    def _init_stretch_groups(self, uv, face_part) -> None:
+        """Cloth parts of another size are the same rectangles, longer or wider:
+        one stretch along the bolt's width (u) and one along its length (v) per
+        part and component (skirt, upper body) describe a size change."""
+        self.uv = None
+        if uv is None:
+            return
+        F = self.F
+        self.uv = np.asarray(uv, float)
+        self.duv = np.stack([self.uv[:, (k + 1) % 3] - self.uv[:, (k + 2) % 3] for k in range(3)], 1)
+        self.duv_inv = np.linalg.inv(self.duv[:, 1:].transpose(0, 2, 1))  # (m, 2, 2)
+        self.J0 = self._jacobian(self.V)  # (m, 3, 2): template UV -> 3D
+        self.J0n = np.linalg.norm(self.J0, axis=1)  # (m, 2)
+        comp = _vertex_components(F, len(self.V))[F[:, 0]]
+        _, self.group = np.unique(np.asarray(face_part) * (comp.max() + 1) + comp, return_inverse=True)
+        self.group = self.group.ravel()
+        self.area = 0.5 * np.linalg.norm(_face_normals(self.V, F), axis=1)
+        # per group: the basis (1, u, v) of the stretch at each face's UV centre
+        # (normalised in the group) and its area-weighted least-squares solver
+        c = self.uv.mean(axis=1)
+        self.stretch_basis = []
+        for g in range(self.group.max() + 1):
+            faces = np.nonzero(self.group == g)[0]
+            cg = c[faces]
+            cg = (cg - cg.mean(0)) / np.maximum(cg.std(0), 1e-9)
+            B = np.c_[np.ones(len(faces)), cg][:, : 1 + self.s.stretch_order * 2]
+            W = self.area[faces]
+            Bw = np.linalg.solve(B.T @ (W[:, None] * B), (W[:, None] * B).T)
+            self.stretch_basis.append((faces, B, Bw))
+
+    def _jacobian(self, X: np.ndarray) -> np.ndarray:
+        F = self.F
+        dx = np.stack([X[F[:, (k + 1) % 3]] - X[F[:, (k + 2) % 3]] for k in (1, 2)], 2)  # (m, 3, 2)
+        return dx @ self.duv_inv
+
+    def _part_rest(self, X: np.ndarray):
+        """ASAP rest shape: the template with each stretch group's u and v
+        stretch measured on ``X``: a linear function of the bolt position in
+        the group (a panel widens more at the shoulder than at the hem),
+        fitted to the per-face stretch by area-weighted least squares, clamped."""
+        r = np.linalg.norm(self._jacobian(X), axis=1) / self.J0n  # (m, 2)
+        ab = np.empty_like(r)
+        for faces, B, Bw in self.stretch_basis:
+            coef = Bw @ r[faces]  # (k, 2)
+            ab[faces] = B @ coef
+        ab = np.clip(ab, *self.s.part_stretch_range)
+        duv = self.duv * ab[:, None, :]
+        dp = np.einsum("mij,mkj->mki", self.J0, duv)
+        return (dp, np.einsum("mk,mki,mki->m", self.w, dp, dp)), ab
 
     def _rest(self, X: np.ndarray):
         """Rest shape of the ASAP term: edge vectors (m, 3 slots, 3) and their weighted norm."""
@@ -250,14 +332,72 @@ class Corresponder:
         N = self.VF @ _face_normals(X, self.F)
         return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-12)
 
+    def _solve_blocks(self, ws, StWS, A, rhs, X0, lu):
+        """Solve (ws L + blockdiag(A) + StWS) X = rhs (per-vertex 3x3 blocks ``A``)
+        by conjugate gradients, preconditioned by the level's factorised
+        isotropic matrix ``lu``."""
+        from scipy.sparse.linalg import LinearOperator, cg  # noqa: PLC0415
+
+        n = len(X0)
+        K = (ws * self.L + StWS).tocsr()
+
+        def matvec(x):
+            Y = x.reshape(n, 3)
+            return (K @ Y + np.einsum("ijk,ik->ij", A, Y)).ravel()
+
+        def precond(x):
+            return lu.solve(x.reshape(n, 3)).ravel()
+
+        op = LinearOperator((3 * n, 3 * n), matvec=matvec, dtype=float)
+        pre = LinearOperator((3 * n, 3 * n), matvec=precond, dtype=float)
+        x, _ = cg(op, rhs.ravel(), x0=X0.ravel(), rtol=self.s.cg_rtol, maxiter=self.s.cg_maxiter, M=pre)
+        return x.reshape(n, 3)
+
+    def _coverage_pull(self, X, P, N, reject, step=1):
+        """Scan -> template matches: each scan point pulls the template at its
+        closest point (split over the face's vertices by barycentric weight).
+        This is what moves a template edge out to where the scan continues
+        (a sleeve's bottom fold, whose normal no scan point beside it shares).
+
+        Returns the mean pull per vertex ((n, 3)) and its confidence in [0, 1].
+        """
+        import open3d as o3d  # noqa: PLC0415
+
+        scene = o3d.t.geometry.RaycastingScene()
+        scene.add_triangles(o3d.core.Tensor(X.astype(np.float32)), o3d.core.Tensor(self.F.astype(np.uint32)))
+        ans = scene.compute_closest_points(o3d.core.Tensor(P.astype(np.float32)))
+        C = ans["points"].numpy().astype(float)
+        f = ans["primitive_ids"].numpy().astype(np.int64)
+        uv = ans["primitive_uvs"].numpy().astype(float)
+        Nf = np.nan_to_num(ans["primitive_normals"].numpy().astype(float))
+        d = P - C
+        ok = (np.linalg.norm(d, axis=1) <= reject) & (np.einsum("ij,ij->i", N, Nf) > self.s.normal_dot)
+        bary = np.c_[1.0 - uv.sum(1), uv]  # open3d: uv are the weights of corners 1 and 2
+        n = len(X)
+        w = np.zeros(n)
+        acc = np.zeros((n, 3))
+        for k in range(3):
+            vk = self.F[f[ok], k]
+            bk = bary[ok, k]
+            w += np.bincount(vk, bk, n)
+            for a in range(3):
+                acc[:, a] += np.bincount(vk, bk * d[ok, a], n)
+        rev = acc / np.maximum(w, 1e-12)[:, None]
+        return rev, np.minimum(w * step / self.s.coverage_points, 1.0)
+
     def _asap_rhs(self, X: np.ndarray, dp: np.ndarray, dp2: np.ndarray) -> np.ndarray:
         F, lo, hi = self.F, *self.s.scale_range
         dx = np.stack([X[F[:, (k + 1) % 3]] - X[F[:, (k + 2) % 3]] for k in range(3)], 1)
         S = np.einsum("mk,mki,mkj->mij", self.w, dx, dp)
-        U, _, Vt = np.linalg.svd(S)
-        det = np.linalg.det(U @ Vt)
-        U[:, :, 2] *= det[:, None]  # no reflections
-        R = U @ Vt
+        # a triangle's covariance has rank 2: the normals fix the third axis
+        # (and make the polar iteration applicable)
+        nx = np.cross(dx[:, 0], dx[:, 1])
+        nr = np.cross(dp[:, 0], dp[:, 1])
+        nx /= np.maximum(np.linalg.norm(nx, axis=1, keepdims=True), 1e-12)
+        nr /= np.maximum(np.linalg.norm(nr, axis=1, keepdims=True), 1e-12)
+        size = np.sqrt(np.einsum("mij,mij->m", S, S) / 2.0)
+        S = S + size[:, None, None] * np.einsum("mi,mj->mij", nx, nr)
+        R = _rotations(S)
         Rdp = np.einsum("mij,mkj->mki", R, dp)
         scale = np.clip(np.einsum("mk,mki,mki->m", self.w, dx, Rdp) / dp2, lo, hi)
         e = (self.w * scale[:, None])[..., None] * Rdp  # (m, 3, 3)
@@ -297,57 +437,68 @@ class Corresponder:
                 raise CorrespondError(
                     f"no scan boundary lies along the {need} opening (a kimono has hem, fold and neckline)"
                 )
-        parts = [self.openings[n] for n in names]
-        # the ends of slit-like openings and the V of the neckline: points that
-        # stop the surface sliding along a loop
-        c_idx, c_pos = [], []
-        for n in names:
-            P = segs[n][0]
-            for d in OPENING_CORNERS.get(n, ()):
-                c_idx.append(self.openings[n][np.argmax(self.V[self.openings[n]] @ d)])
-                c_pos.append(P[np.argmax(P @ d)])
-        c_idx = np.array(c_idx, dtype=np.int64)
-        c_pos = np.array(c_pos).reshape(-1, 3)
-        lm_idx = np.concatenate([*parts, c_idx])
-        lm_w = np.r_[
-            np.full(len(lm_idx) - len(c_idx), s.landmark_weight), np.full(len(c_idx), s.corner_weight)
-        ]
+        # where an opening narrows below what the scanner resolves (the ends of
+        # a cuff slit, the top of the underarm gap), the scan is closed: those
+        # template loop vertices have no boundary to go to
+        parts = [self.openings[n][loop_gaps(X[self.openings[n]]) >= s.merge_gap] for n in names]
+        lm_idx = np.concatenate(parts)
 
         def landmarks(X, reject):
-            """Targets of the landmark rows; a loop vertex with no scan boundary
-            within ``reject`` is pulled to where it is."""
+            """Targets of the landmark rows: the closest point on the opening's
+            scan boundary; a vertex with none within ``reject`` stays where it is."""
             out = []
             for i, n in zip(parts, names, strict=True):
                 q = closest_on_segments(X[i], *segs[n])
                 far = np.linalg.norm(q - X[i], axis=1) > reject
                 q[far] = X[i][far]
                 out.append(q)
-            return np.concatenate([*out, c_pos])
+            return np.concatenate(out)
 
-        # sizes differ anisotropically (taller is not wider): the ASAP term keeps
-        # the affine start's stretch and only penalises what is beyond
-        rest = self._rest(X if s.affine_rest else self.V)
         scene = o3d.t.geometry.RaycastingScene()
         scene.add_triangles(o3d.core.Tensor(V.astype(np.float32)), o3d.core.Tensor(F.astype(np.uint32)))
+        scan_P, scan_N = _vertex_normals_of(V, F)
+        # every k-th scan vertex for the scan -> template pull (about one per
+        # template vertex area is enough; ordered, so deterministic)
+        step = max(1, len(scan_P) // (s.coverage_samples_per_vertex * len(self.V)))
+        cov_P, cov_N = scan_P[::step], scan_N[::step]
+        border_face = _border_faces(F, len(V))
         n = len(X)
         S = sp.csr_matrix((np.ones(len(lm_idx)), (np.arange(len(lm_idx)), lm_idx)), shape=(len(lm_idx), n))
-        StWS = (S.T @ sp.diags(lm_w) @ S).tocsc()
+        StWS = s.landmark_weight * (S.T @ S).tocsc()
         eye = sp.identity(n, format="csc")
+        rest = self._rest(X)  # without UV: the affine start's shape
         for ws, reject in zip(s.stiffness, s.reject, strict=True):
+            # preconditioner of the level: the same system with the data blocks
+            # replaced by the identity
             lu = splu((ws * self.L + eye + StWS).tocsc())
             for _ in range(s.iterations):
                 ans = scene.compute_closest_points(o3d.core.Tensor(X.astype(np.float32)))
                 C = ans["points"].numpy().astype(float)
                 Nsc = ans["primitive_normals"].numpy().astype(float)
+                bad = ~np.isfinite(Nsc).all(axis=1)  # degenerate scan triangles
+                Nsc[bad] = 0.0
+                # a closest point on the scan's border (a hole, an opening) says
+                # only that the scan stops there (Amberg et al. 2007)
+                on_border = border_face[np.minimum(ans["primitive_ids"].numpy(), len(F) - 1)] | bad
                 Nt = self.vertex_normals(X)
-                d = C - X
-                dist = np.linalg.norm(d, axis=1)
-                ok = (dist <= reject) & (np.einsum("ij,ij->i", Nt, Nsc) > s.normal_dot)
-                dn = np.einsum("ij,ij->i", d, Nsc)[:, None] * Nsc
-                target = X + dn + s.tangential * (d - dn)
-                target[~ok] = X[~ok]
-                rhs = ws * self._asap_rhs(X, *rest) + target + S.T @ (lm_w[:, None] * landmarks(X, reject))
-                X = lu.solve(rhs)
+                ok = np.linalg.norm(C - X, axis=1) <= reject
+                ok &= (np.einsum("ij,ij->i", Nt, Nsc) > s.normal_dot) & ~on_border
+                # each match pulls along the scan normal (and a little
+                # tangentially), so a sleeve can slide to where its openings say
+                nn = np.einsum("ij,ik->ijk", Nsc, Nsc)
+                A = ok[:, None, None] * (nn + s.tangential * (np.eye(3) - nn))
+                b = np.einsum("ijk,ik->ij", A, C)
+                if s.coverage > 0:
+                    rev, conf = self._coverage_pull(X, cov_P, cov_N, reject, step)
+                    g = s.coverage * conf
+                    A = A + g[:, None, None] * np.eye(3)
+                    b = b + g[:, None] * (X + rev)
+                A = A + s.damping * np.eye(3)
+                b = b + s.damping * X
+                if self.uv is not None:
+                    rest, _ = self._part_rest(X)
+                rhs = ws * self._asap_rhs(X, *rest) + b + s.landmark_weight * (S.T @ landmarks(X, reject))
+                X = self._solve_blocks(ws, StWS, A, rhs, X, lu)
         ans = scene.compute_closest_points(o3d.core.Tensor(X.astype(np.float32)))
         dist = np.linalg.norm(ans["points"].numpy() - X, axis=1)
         final = landmarks(X, s.label_distance[-1])
@@ -370,6 +521,50 @@ class Corresponder:
         return X, figures
 
 
+def _rotations(S: np.ndarray, iterations: int = 6) -> np.ndarray:
+    """Closest rotation to each of ``S`` ((m, 3, 3)): the polar factor by scaled
+    Newton iterations (Higham 1986), several times faster than batched SVD;
+    matrices with det <= 0 (a reflection) get the SVD with the sign fixed."""
+    Y = np.array(S, dtype=float)
+    det = np.einsum("mi,mi->m", Y[:, :, 0], np.cross(Y[:, :, 1], Y[:, :, 2]))
+    good = det > 1e-12 * np.einsum("mij,mij->m", Y, Y) ** 1.5
+    Yg = Y[good]
+    for _ in range(iterations):
+        c0, c1, c2 = Yg[:, :, 0], Yg[:, :, 1], Yg[:, :, 2]
+        cof = np.stack([np.cross(c1, c2), np.cross(c2, c0), np.cross(c0, c1)], axis=2)
+        d = np.einsum("mi,mi->m", c0, cof[:, :, 0])
+        inv_t = cof / d[:, None, None]  # Y^-T
+        g = np.sqrt(np.sqrt(np.einsum("mij,mij->m", inv_t, inv_t) / np.einsum("mij,mij->m", Yg, Yg)))
+        Yg = 0.5 * (g[:, None, None] * Yg + inv_t / g[:, None, None])
+    R = np.empty_like(Y)
+    R[good] = Yg
+    if (~good).any():
+        U, _, Vt = np.linalg.svd(Y[~good])
+        U[:, :, 2] *= np.linalg.det(U @ Vt)[:, None]  # no reflections
+        R[~good] = U @ Vt
+    return R
+
+
+def _border_faces(F: np.ndarray, n: int) -> np.ndarray:
+    """(m,) bool: faces with a vertex on a boundary edge."""
+    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    key = E[:, 0] * n + E[:, 1]
+    _, inv, cnt = np.unique(key, return_inverse=True, return_counts=True)
+    border_v = np.zeros(n, bool)
+    border_v[E[cnt[inv.ravel()] == 1].ravel()] = True
+    return border_v[F].any(axis=1)
+
+
+def _vertex_normals_of(V: np.ndarray, F: np.ndarray):
+    """Vertices and unit area-weighted vertex normals of a mesh."""
+    Fn = _face_normals(V, F)
+    N = np.zeros_like(V)
+    for k in range(3):
+        for a in range(3):
+            N[:, a] += np.bincount(F[:, k], Fn[:, a], len(V))
+    return V, N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-12)
+
+
 def _stats(x: np.ndarray) -> dict:
     return {"mean": float(x.mean()), "p95": float(np.percentile(x, 95)), "max": float(x.max())}
 
@@ -382,9 +577,9 @@ def _edge_stretch(V0: np.ndarray, X: np.ndarray, F: np.ndarray) -> dict:
     return {"p5": float(p5), "median": float(med), "p95": float(p95)}
 
 
-def correspond(template_V, template_F, face_part, part_names, V, F, *, settings=None):
+def correspond(template_V, template_F, face_part, part_names, V, F, *, uv=None, settings=None):
     """One call: the template's vertices ((n, 3), cm) on scan ``V``, ``F`` and the figures."""
-    return Corresponder(template_V, template_F, face_part, part_names, settings=settings).fit(V, F)
+    return Corresponder(template_V, template_F, face_part, part_names, uv, settings=settings).fit(V, F)
 
 
 def run(registered_ply, template_dir, out_ply, out_json, **settings) -> dict:
@@ -402,9 +597,10 @@ def run(registered_ply, template_dir, out_ply, out_json, **settings) -> dict:
     _, V, F = load_ply(registered_ply, CorrespondError)
     with np.load(Path(template_dir) / "template.npz") as t:
         TV, TF, fp, names = t["V"], t["F"], t["face_part"], [str(p) for p in t["part_names"]]
+        uv = t["uv_corners"]
     max_mean = settings.pop("max_surface_distance", 0.5)
     try:
-        X, fig = correspond(TV, TF, fp, names, V, F, settings=CorrespondSettings(**settings))
+        X, fig = correspond(TV, TF, fp, names, V, F, uv=uv, settings=CorrespondSettings(**settings))
     except CorrespondError as exc:
         raise CorrespondError(f"{registered_ply}: {exc}") from None
     if fig["surface_distance_cm"]["mean"] > max_mean:

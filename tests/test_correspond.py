@@ -19,7 +19,9 @@ import trimesh
 from kimono_pipeline.clean import run as clean
 from kimono_pipeline.correspond import (
     CorrespondError,
+    _rotations,
     closest_on_segments,
+    loop_gaps,
     run,
     smooth_loop,
     template_openings,
@@ -54,6 +56,40 @@ def test_loop_smoothing_shrinks_a_circle_as_a_gaussian_does():
     np.testing.assert_allclose(got, r * np.exp(-(sigma**2) / (2 * r**2)), rtol=1e-4)
 
 
+def test_polar_rotations_equal_the_svd_ones():
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(500, 3))
+    Q = np.linalg.qr(rng.normal(size=(500, 3, 3)))[0]
+    Q[np.linalg.det(Q) < 0, :, 0] *= -1  # proper rotations
+    S = Q @ (np.eye(3) + 0.3 * rng.normal(size=(500, 3, 3))) * np.exp(a[:, :1, None])
+    S[:20] = -S[:20]  # reflections: the SVD fallback
+    U, _, Vt = np.linalg.svd(S)
+    U[:, :, 2] *= np.linalg.det(U @ Vt)[:, None]
+    np.testing.assert_allclose(_rotations(S), U @ Vt, atol=1e-9)
+
+
+def test_loop_gaps_measure_a_slit_and_a_circle():
+    # a slit 10 cm long and 2 cm wide with round ends
+    t = np.linspace(0, np.pi, 20)
+    end = np.c_[np.sin(t), np.cos(t), 0 * t]  # half circle radius 1 at x = 0
+    x = np.linspace(0, 10, 50)[1:-1]
+    P = np.r_[
+        end * [-1, 1, 1],
+        np.c_[x, -np.ones_like(x), 0 * x],
+        end + [10, 0, 0],
+        np.c_[x[::-1], np.ones_like(x), 0 * x],
+    ]
+    g = loop_gaps(P)
+    straight = (P[:, 0] > 2) & (P[:, 0] < 8)
+    np.testing.assert_allclose(g[straight], 2.0, atol=0.01)
+    a = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    # on a circle: the chord to where the tangent has turned by 120 deg, sqrt(3) r
+    # (within the 0.1 cm resampling of the loop)
+    np.testing.assert_allclose(
+        loop_gaps(np.c_[5 * np.cos(a), 5 * np.sin(a), 0 * a]), 5 * np.sqrt(3), atol=0.05
+    )
+
+
 def test_template_openings_are_the_garment_openings():
     V, F, fp, names, dims = _template()
     op = template_openings(V, F, fp, names)
@@ -68,9 +104,9 @@ def test_template_openings_are_the_garment_openings():
     assert V[op["fold"], 1].mean() == pytest.approx(88.05, abs=0.5)  # the ohashori fold edge
 
 
-@pytest.mark.parametrize(("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 2.6, 7.0), ("S_7AR", 6.0, 19.5)])
+@pytest.mark.parametrize(("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 2.6, 4.9), ("S_7AR", 3.7, 10.7)])
 def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
-    # measured (benchmarks/correspond_report.py): L_11AR 2.22 / 6.01 mm, S_7AR 5.34 / 17.95 mm
+    # measured (benchmarks/correspond_report.py): L_11AR 2.29 / 4.32 mm, S_7AR 3.34 / 9.71 mm
     d = RAW / scan_id
     clean(d, tmp_path / "c.ply", tmp_path / "c.json")
     rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
@@ -81,8 +117,8 @@ def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
     true = np.load(d / "truth" / "correspondence.npy").astype(float) @ C[:3, :3].T + C[:3, 3]
     e = np.linalg.norm(X - true, axis=1) * 10.0
     assert e.mean() < mean_mm and np.percentile(e, 95) < p95_mm
-    assert fig["surface_distance_cm"]["mean"] < 0.05  # cm; measured 0.02-0.06
-    assert fig["openings_used"] == ["hem", "fold", "neck", "cuff_L", "cuff_R"]
+    assert fig["surface_distance_cm"]["mean"] < 0.08  # cm; measured 0.050 and 0.059
+    assert fig["openings_used"] == ["hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R"]
     assert json.loads((tmp_path / "x.json").read_text())["unit"] == "cm"
 
 
@@ -145,3 +181,47 @@ def test_cli_process_scan_fails_cleanly_without_meta(tmp_path):
     assert p.returncode == 2
     assert "meta.yaml not found" in p.stderr and len(p.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "o" / "corresponded.ply").exists()
+
+
+def _holes(V, F, C, rng):
+    """10 % more of the surface cut away, as 4 cm discs (scan mm)."""
+    area = trimesh.Trimesh(V, F, process=False).area_faces
+    centres = V[F].mean(axis=1)
+    keep = np.ones(len(F), bool)
+    while area[~keep].sum() < 0.10 * area.sum():
+        keep &= np.linalg.norm(centres - centres[rng.integers(len(F))], axis=1) > 40.0
+    return V, F[keep], C
+
+
+def _remeshed(V, F, C, rng):
+    """Half the faces (quadric edge collapse, boundaries kept)."""
+    import pymeshlab
+
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(
+        pymeshlab.Mesh(
+            vertex_matrix=V, face_matrix=F.astype(np.int32), v_color_matrix=np.c_[C / 255, np.ones(len(V))]
+        )
+    )
+    ms.meshing_decimation_quadric_edge_collapse(
+        targetfacenum=len(F) // 2, preserveboundary=True, preservetopology=True
+    )
+    m = ms.current_mesh()
+    return m.vertex_matrix(), m.face_matrix(), np.round(m.vertex_color_matrix()[:, :3] * 255).astype(np.uint8)
+
+
+@pytest.mark.parametrize("change", [_holes, _remeshed], ids=["holes", "remeshed"])
+def test_holes_and_remeshing_give_the_same_mesh(tmp_path, change):
+    """Measured: 1.34 mm mean with the holes, 0.68 mm remeshed (31 953 vertices)."""
+    exe = [sys.executable, "-m", "kimono_pipeline.cli", "process-scan", "--template", str(TEMPLATE)]
+    subprocess.run([*exe, "--scan", str(RAW / "base_9AR"), "--out", str(tmp_path / "a")], check=True)
+    d = tmp_path / "copy"
+    d.mkdir()
+    shutil.copy(RAW / "base_9AR" / "meta.yaml", d / "meta.yaml")
+    m = trimesh.load(RAW / "base_9AR" / "scan.ply", process=False)
+    V, F, C = np.asarray(m.vertices, float), np.asarray(m.faces), np.asarray(m.visual.vertex_colors)[:, :3]
+    write_ply(d / "scan.ply", *change(V, F, C, np.random.default_rng(7)))
+    subprocess.run([*exe, "--scan", str(d), "--out", str(tmp_path / "b")], check=True)
+    A = trimesh.load(tmp_path / "a" / "corresponded.ply", process=False).vertices
+    B = trimesh.load(tmp_path / "b" / "corresponded.ply", process=False).vertices
+    assert np.linalg.norm(A - B, axis=1).mean() < 0.2  # cm
