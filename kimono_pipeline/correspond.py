@@ -62,6 +62,9 @@ class CorrespondSettings:
     landmark_weight: float = 10.0
     landmark_openings: tuple = ("hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R")
     part_stretch_range: tuple = (0.8, 1.25)  # u/v stretch of a part the ASAP rest allows (needs uv)
+    #: cm, template frame: where the ohashori's outer layer meets the bodice
+    #: (on the base template; measured 5.41 -> 5.09 mm on 5 scans)
+    ohashori_band_top: float = 100.5
     stretch_order: int = 1  # 0: one u and one v stretch per group; 1: linear in the bolt position
     merge_gap: float = 1.5  # cm: narrower parts of an opening count as closed in a scan
     damping: float = 0.01  # pull of every vertex to where it is
@@ -275,7 +278,8 @@ class Corresponder:
     def _init_stretch_groups(self, uv, face_part) -> None:
         """Cloth parts of another size are the same rectangles, longer or wider:
         one stretch along the bolt's width (u) and one along its length (v) per
-        part and component (skirt, upper body) describe a size change."""
+        part and component (skirt, upper body; the ohashori band apart)
+        describe a size change."""
         self.uv = None
         if uv is None:
             return
@@ -286,7 +290,11 @@ class Corresponder:
         self.J0 = self._jacobian(self.V)  # (m, 3, 2): template UV -> 3D
         self.J0n = np.linalg.norm(self.J0, axis=1)  # (m, 2)
         comp = _vertex_components(F, len(self.V))[F[:, 0]]
-        _, self.group = np.unique(np.asarray(face_part) * (comp.max() + 1) + comp, return_inverse=True)
+        key = np.asarray(face_part) * (comp.max() + 1) + comp
+        # the ohashori's outer layer changes its height between sizes far more
+        # than the bodice above it: its own stretch group
+        key = key * 2 + (self.V[F].mean(axis=1)[:, 1] < self.s.ohashori_band_top)
+        _, self.group = np.unique(key, return_inverse=True)
         self.group = self.group.ravel()
         self.area = 0.5 * np.linalg.norm(_face_normals(self.V, F), axis=1)
         # per group: the basis (1, u, v) of the stretch at each face's UV centre

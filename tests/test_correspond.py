@@ -104,9 +104,9 @@ def test_template_openings_are_the_garment_openings():
     assert V[op["fold"], 1].mean() == pytest.approx(88.05, abs=0.5)  # the ohashori fold edge
 
 
-@pytest.mark.parametrize(("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 2.6, 4.9), ("S_7AR", 3.7, 10.7)])
+@pytest.mark.parametrize(("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 2.6, 4.9), ("S_7AR", 3.5, 10.4)])
 def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
-    # measured (benchmarks/correspond_report.py): L_11AR 2.29 / 4.32 mm, S_7AR 3.34 / 9.71 mm
+    # measured (benchmarks/correspond_report.py): L_11AR 2.38 / 4.47 mm, S_7AR 3.15 / 9.44 mm
     d = RAW / scan_id
     clean(d, tmp_path / "c.ply", tmp_path / "c.json")
     rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
@@ -117,7 +117,7 @@ def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
     true = np.load(d / "truth" / "correspondence.npy").astype(float) @ C[:3, :3].T + C[:3, 3]
     e = np.linalg.norm(X - true, axis=1) * 10.0
     assert e.mean() < mean_mm and np.percentile(e, 95) < p95_mm
-    assert fig["surface_distance_cm"]["mean"] < 0.08  # cm; measured 0.050 and 0.059
+    assert fig["surface_distance_cm"]["mean"] < 0.08  # cm; measured 0.049 and 0.058
     assert fig["openings_used"] == ["hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R"]
     assert json.loads((tmp_path / "x.json").read_text())["unit"] == "cm"
 
