@@ -52,8 +52,8 @@ class CorrespondSettings:
     """Fit settings (lengths in cm)."""
 
     #: ASAP weight per level, stiff to soft. On the 11 shipped scans 300 -> 3
-    #: gave 4.6 mm mean correspondence error, 100 -> 1 4.8 mm (the surface
-    #: slides where the scan has no anchor) and 1000 -> 10 6.5 mm.
+    #: gives 4.15 mm mean correspondence error, 100 -> 1 4.33 mm (the surface
+    #: slides where the scan has no anchor); 1000 -> 10 was worse still.
     stiffness: tuple = (300.0, 100.0, 30.0, 10.0, 3.0)
     iterations: int = 6  # per level
     reject: tuple = (3.0, 3.0, 2.5, 2.0, 1.5)  # far-match distance per level
@@ -63,9 +63,11 @@ class CorrespondSettings:
     landmark_openings: tuple = ("hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R")
     part_stretch_range: tuple = (0.8, 1.25)  # u/v stretch of a part the ASAP rest allows (needs uv)
     #: cm, template frame: where the ohashori's outer layer meets the bodice
-    #: (on the base template; measured 5.41 -> 5.09 mm on 5 scans)
+    #: (on the base template; a group of its own: 4.57 -> 4.35 mm on 11 scans)
     ohashori_band_top: float = 100.5
-    stretch_order: int = 1  # 0: one u and one v stretch per group; 1: linear in the bolt position
+    #: 0: one u and one v stretch per group (4.15 mm on 11 scans); 1: linear in
+    #: the bolt position (4.35 mm: it follows the fit's own errors)
+    stretch_order: int = 0
     merge_gap: float = 1.5  # cm: narrower parts of an opening count as closed in a scan
     damping: float = 0.01  # pull of every vertex to where it is
     cg_rtol: float = 1e-6

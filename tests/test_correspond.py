@@ -106,7 +106,7 @@ def test_template_openings_are_the_garment_openings():
 
 @pytest.mark.parametrize(("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 2.6, 4.9), ("S_7AR", 3.5, 10.4)])
 def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
-    # measured (benchmarks/correspond_report.py): L_11AR 2.38 / 4.47 mm, S_7AR 3.15 / 9.44 mm
+    # measured (benchmarks/correspond_report.py): L_11AR 2.21 / 4.33 mm, S_7AR 3.13 / 9.47 mm
     d = RAW / scan_id
     clean(d, tmp_path / "c.ply", tmp_path / "c.json")
     rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
@@ -212,7 +212,7 @@ def _remeshed(V, F, C, rng):
 
 @pytest.mark.parametrize("change", [_holes, _remeshed], ids=["holes", "remeshed"])
 def test_holes_and_remeshing_give_the_same_mesh(tmp_path, change):
-    """Measured: 1.34 mm mean with the holes, 0.68 mm remeshed (31 953 vertices)."""
+    """Measured: 1.32 mm mean with the holes, 0.67 mm remeshed (31 953 vertices)."""
     exe = [sys.executable, "-m", "kimono_pipeline.cli", "process-scan", "--template", str(TEMPLATE)]
     subprocess.run([*exe, "--scan", str(RAW / "base_9AR"), "--out", str(tmp_path / "a")], check=True)
     d = tmp_path / "copy"
