@@ -62,8 +62,9 @@ class CorrespondSettings:
     landmark_weight: float = 10.0
     landmark_openings: tuple = ("hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R")
     part_stretch_range: tuple = (0.8, 1.25)  # u/v stretch of a part the ASAP rest allows (needs uv)
-    #: cm, template frame: where the ohashori's outer layer meets the bodice
-    #: (on the base template; a group of its own: 4.57 -> 4.35 mm on 11 scans)
+    #: cm, template frame: where the ohashori's outer layer meets the bodice on
+    #: the base template; faces below it are stretch groups of their own
+    #: (4.57 -> 4.35 mm on 11 scans)
     ohashori_band_top: float = 100.5
     #: 0: one u and one v stretch per group (4.15 mm on 11 scans); 1: linear in
     #: the bolt position (4.35 mm: it follows the fit's own errors)
@@ -280,8 +281,8 @@ class Corresponder:
     def _init_stretch_groups(self, uv, face_part) -> None:
         """Cloth parts of another size are the same rectangles, longer or wider:
         one stretch along the bolt's width (u) and one along its length (v) per
-        part and component (skirt, upper body; the ohashori band apart)
-        describe a size change."""
+        part and component (skirt, upper body), split at the ohashori band's
+        top, describe a size change."""
         self.uv = None
         if uv is None:
             return
@@ -294,7 +295,9 @@ class Corresponder:
         comp = _vertex_components(F, len(self.V))[F[:, 0]]
         key = np.asarray(face_part) * (comp.max() + 1) + comp
         # the ohashori's outer layer changes its height between sizes far more
-        # than the bodice above it: its own stretch group
+        # than the bodice above it: faces below ohashori_band_top form groups of
+        # their own (so does the lower part of each sleeve: keeping the sleeves
+        # whole measured the same, 4.07 against 4.15 mm mean, 10.1 mm p95)
         key = key * 2 + (self.V[F].mean(axis=1)[:, 1] < self.s.ohashori_band_top)
         _, self.group = np.unique(key, return_inverse=True)
         self.group = self.group.ravel()
