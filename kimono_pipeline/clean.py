@@ -103,14 +103,9 @@ def clean(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None, *, settings: 
 
 def _face_components(F: np.ndarray, n: int) -> np.ndarray:
     """Connected-component label of every face (faces sharing a vertex are connected)."""
-    import scipy.sparse as sp  # noqa: PLC0415
-    from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
+    from .measure import vertex_components  # noqa: PLC0415
 
-    i = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
-    j = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
-    graph = sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
-    _, vlab = connected_components(graph, directed=False)
-    return vlab[F[:, 0]]
+    return vertex_components(F, n)[F[:, 0]]
 
 
 def run(scan_dir, out_ply, out_json, **settings) -> dict:

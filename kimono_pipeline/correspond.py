@@ -39,6 +39,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+from .measure import vertex_components
+
 #: The openings used as landmarks (named by :func:`template_openings`).
 OPENINGS = ("hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R")
 
@@ -53,22 +55,20 @@ class CorrespondSettings:
 
     #: ASAP weight per level, stiff to soft. On the 11 shipped scans 300 -> 3
     #: gives 4.15 mm mean correspondence error, 100 -> 1 4.33 mm (the surface
-    #: slides where the scan has no anchor); 1000 -> 10 was worse still.
+    #: slides where the scan has no anchor); 1000 -> 10 was worse still (6.5
+    #: against 4.6 mm, measured before the ohashori stretch groups).
     stiffness: tuple = (300.0, 100.0, 30.0, 10.0, 3.0)
     iterations: int = 6  # per level
     reject: tuple = (3.0, 3.0, 2.5, 2.0, 1.5)  # far-match distance per level
     normal_dot: float = 0.5  # template and scan normals must agree this much
     tangential: float = 0.2  # weight of the tangential part of a match (point-to-plane: 0)
     landmark_weight: float = 10.0
-    landmark_openings: tuple = ("hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R")
+    landmark_openings: tuple = OPENINGS
     part_stretch_range: tuple = (0.8, 1.25)  # u/v stretch of a part the ASAP rest allows (needs uv)
     #: cm, template frame: where the ohashori's outer layer meets the bodice on
     #: the base template; faces below it are stretch groups of their own
     #: (4.57 -> 4.35 mm on 11 scans)
     ohashori_band_top: float = 100.5
-    #: 0: one u and one v stretch per group (4.15 mm on 11 scans); 1: linear in
-    #: the bolt position (4.35 mm: it follows the fit's own errors)
-    stretch_order: int = 0
     merge_gap: float = 1.5  # cm: narrower parts of an opening count as closed in a scan
     damping: float = 0.01  # pull of every vertex to where it is
     cg_rtol: float = 1e-6
@@ -112,7 +112,7 @@ def template_openings(V: np.ndarray, F: np.ndarray, face_part: np.ndarray, part_
     for k in range(3):
         for v, p in zip(F[:, k], face_part, strict=True):
             vpart[v].add(names[p])
-    comp = _vertex_components(F, len(V))
+    comp = vertex_components(F, len(V))
     out = {}
     body = []
     for L in boundary_loops(F):
@@ -138,14 +138,6 @@ def template_openings(V: np.ndarray, F: np.ndarray, face_part: np.ndarray, part_
         raise CorrespondError("template: the fold edge must be on the upper body, the skirt top on the skirt")
     out["fold"], out["skirt_top"] = upper[0], lower[0]
     return out
-
-
-def _vertex_components(F: np.ndarray, n: int) -> np.ndarray:
-    from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
-
-    i = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
-    j = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
-    return connected_components(sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)), directed=False)[1]
 
 
 def smooth_loop(P: np.ndarray, sigma: float = 1.0) -> np.ndarray:
@@ -234,6 +226,22 @@ def _face_normals(X: np.ndarray, F: np.ndarray) -> np.ndarray:
     return np.cross(X[F[:, 1]] - X[F[:, 0]], X[F[:, 2]] - X[F[:, 0]])
 
 
+def _edge_slots(X: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(m, 3, d): edge vector of each face's slot k, from corner k+2 to corner k+1
+    (the edge opposite corner k, as the cotangent weights are indexed)."""
+    return np.stack([X[F[:, (k + 1) % 3]] - X[F[:, (k + 2) % 3]] for k in range(3)], 1)
+
+
+def vertex_normals(X: np.ndarray, F: np.ndarray, VF=None) -> np.ndarray:
+    """(n, 3) unit area-weighted vertex normals; ``VF`` is the (n, m) vertex-face
+    incidence when it is precomputed."""
+    if VF is None:
+        m = len(F)
+        VF = sp.csr_matrix((np.ones(3 * m), (F.T.ravel(), np.tile(np.arange(m), 3))), shape=(len(X), m))
+    N = VF @ _face_normals(X, F)
+    return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-12)
+
+
 class Corresponder:
     """Precomputed template for :func:`correspond` (cot weights, incidence).
 
@@ -255,22 +263,22 @@ class Corresponder:
         self.openings = template_openings(self.V, self.F, face_part, part_names)
         n, F_ = len(self.V), self.F
         self.w = _cot_weights(self.V[F_])  # (m, 3): weight k is of the edge opposite corner k
-        self.ei = np.concatenate([F_[:, (k + 1) % 3] for k in range(3)])
-        self.ej = np.concatenate([F_[:, (k + 2) % 3] for k in range(3)])
+        ei = np.concatenate([F_[:, (k + 1) % 3] for k in range(3)])
+        ej = np.concatenate([F_[:, (k + 2) % 3] for k in range(3)])
         ew = self.w.T.ravel()
         self.L = sp.coo_matrix(
             (
                 np.concatenate([ew, ew, -ew, -ew]),
                 (
-                    np.concatenate([self.ei, self.ej, self.ei, self.ej]),
-                    np.concatenate([self.ei, self.ej, self.ej, self.ei]),
+                    np.concatenate([ei, ej, ei, ej]),
+                    np.concatenate([ei, ej, ej, ei]),
                 ),
             ),
             shape=(n, n),
         ).tocsc()
         # signed edge-slot incidence: b = D @ (per-slot vectors)
         m = len(F_)
-        rows = np.concatenate([self.ei, self.ej])
+        rows = np.concatenate([ei, ej])
         cols = np.concatenate([np.arange(3 * m), np.arange(3 * m)])
         vals = np.concatenate([np.ones(3 * m), -np.ones(3 * m)])
         self.D = sp.csr_matrix((vals, (rows, cols)), shape=(n, 3 * m))
@@ -288,11 +296,11 @@ class Corresponder:
             return
         F = self.F
         self.uv = np.asarray(uv, float)
-        self.duv = np.stack([self.uv[:, (k + 1) % 3] - self.uv[:, (k + 2) % 3] for k in range(3)], 1)
+        self.duv = _edge_slots(self.uv.reshape(-1, 2), np.arange(3 * len(F)).reshape(-1, 3))
         self.duv_inv = np.linalg.inv(self.duv[:, 1:].transpose(0, 2, 1))  # (m, 2, 2)
         self.J0 = self._jacobian(self.V)  # (m, 3, 2): template UV -> 3D
         self.J0n = np.linalg.norm(self.J0, axis=1)  # (m, 2)
-        comp = _vertex_components(F, len(self.V))[F[:, 0]]
+        comp = vertex_components(F, len(self.V))[F[:, 0]]
         key = np.asarray(face_part) * (comp.max() + 1) + comp
         # the ohashori's outer layer changes its height between sizes far more
         # than the bodice above it: faces below ohashori_band_top form groups of
@@ -302,48 +310,32 @@ class Corresponder:
         _, self.group = np.unique(key, return_inverse=True)
         self.group = self.group.ravel()
         self.area = 0.5 * np.linalg.norm(_face_normals(self.V, F), axis=1)
-        # per group: the basis (1, u, v) of the stretch at each face's UV centre
-        # (normalised in the group) and its area-weighted least-squares solver
-        c = self.uv.mean(axis=1)
-        self.stretch_basis = []
-        for g in range(self.group.max() + 1):
-            faces = np.nonzero(self.group == g)[0]
-            cg = c[faces]
-            cg = (cg - cg.mean(0)) / np.maximum(cg.std(0), 1e-9)
-            B = np.c_[np.ones(len(faces)), cg][:, : 1 + self.s.stretch_order * 2]
-            W = self.area[faces]
-            Bw = np.linalg.solve(B.T @ (W[:, None] * B), (W[:, None] * B).T)
-            self.stretch_basis.append((faces, B, Bw))
+        self.group_area = np.bincount(self.group, self.area)
 
     def _jacobian(self, X: np.ndarray) -> np.ndarray:
-        F = self.F
-        dx = np.stack([X[F[:, (k + 1) % 3]] - X[F[:, (k + 2) % 3]] for k in (1, 2)], 2)  # (m, 3, 2)
-        return dx @ self.duv_inv
+        return _edge_slots(X, self.F)[:, 1:].transpose(0, 2, 1) @ self.duv_inv  # (m, 3, 2)
 
     def _part_rest(self, X: np.ndarray):
         """ASAP rest shape: the template with each stretch group's u and v
-        stretch measured on ``X``: a linear function of the bolt position in
-        the group (a panel widens more at the shoulder than at the hem),
-        fitted to the per-face stretch by area-weighted least squares, clamped."""
+        stretch measured on ``X`` (area-weighted mean over the group, clamped).
+
+        A stretch linear in the bolt position measured worse (4.35 against
+        4.15 mm on the 11 shipped scans): it follows the fit's own errors.
+        """
         r = np.linalg.norm(self._jacobian(X), axis=1) / self.J0n  # (m, 2)
-        ab = np.empty_like(r)
-        for faces, B, Bw in self.stretch_basis:
-            coef = Bw @ r[faces]  # (k, 2)
-            ab[faces] = B @ coef
-        ab = np.clip(ab, *self.s.part_stretch_range)
-        duv = self.duv * ab[:, None, :]
-        dp = np.einsum("mij,mkj->mki", self.J0, duv)
-        return (dp, np.einsum("mk,mki,mki->m", self.w, dp, dp)), ab
+        ng = len(self.group_area)
+        ab = np.stack([np.bincount(self.group, self.area * r[:, i], ng) for i in range(2)], 1)
+        ab = np.clip(ab / self.group_area[:, None], *self.s.part_stretch_range)[self.group]
+        dp = np.einsum("mij,mkj->mki", self.J0, self.duv * ab[:, None, :])
+        return dp, np.einsum("mk,mki,mki->m", self.w, dp, dp)
 
     def _rest(self, X: np.ndarray):
         """Rest shape of the ASAP term: edge vectors (m, 3 slots, 3) and their weighted norm."""
-        F = self.F
-        dp = np.stack([X[F[:, (k + 1) % 3]] - X[F[:, (k + 2) % 3]] for k in range(3)], 1)
+        dp = _edge_slots(X, self.F)
         return dp, np.einsum("mk,mki,mki->m", self.w, dp, dp)
 
     def vertex_normals(self, X: np.ndarray) -> np.ndarray:
-        N = self.VF @ _face_normals(X, self.F)
-        return N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-12)
+        return vertex_normals(X, self.F, self.VF)
 
     def _solve_blocks(self, ws, StWS, A, rhs, X0, lu):
         """Solve (ws L + blockdiag(A) + StWS) X = rhs (per-vertex 3x3 blocks ``A``)
@@ -399,8 +391,8 @@ class Corresponder:
         return rev, np.minimum(w * step / self.s.coverage_points, 1.0)
 
     def _asap_rhs(self, X: np.ndarray, dp: np.ndarray, dp2: np.ndarray) -> np.ndarray:
-        F, lo, hi = self.F, *self.s.scale_range
-        dx = np.stack([X[F[:, (k + 1) % 3]] - X[F[:, (k + 2) % 3]] for k in range(3)], 1)
+        lo, hi = self.s.scale_range
+        dx = _edge_slots(X, self.F)
         S = np.einsum("mk,mki,mkj->mij", self.w, dx, dp)
         # a triangle's covariance has rank 2: the normals fix the third axis
         # (and make the polar iteration applicable)
@@ -469,7 +461,7 @@ class Corresponder:
 
         scene = o3d.t.geometry.RaycastingScene()
         scene.add_triangles(o3d.core.Tensor(V.astype(np.float32)), o3d.core.Tensor(F.astype(np.uint32)))
-        scan_P, scan_N = _vertex_normals_of(V, F)
+        scan_P, scan_N = V, vertex_normals(V, F)
         # every k-th scan vertex for the scan -> template pull (about one per
         # template vertex area is enough; ordered, so deterministic)
         step = max(1, len(scan_P) // (s.coverage_samples_per_vertex * len(self.V)))
@@ -479,7 +471,7 @@ class Corresponder:
         S = sp.csr_matrix((np.ones(len(lm_idx)), (np.arange(len(lm_idx)), lm_idx)), shape=(len(lm_idx), n))
         StWS = s.landmark_weight * (S.T @ S).tocsc()
         eye = sp.identity(n, format="csc")
-        rest = self._rest(X)  # without UV: the affine start's shape
+        rest = None if self.uv is not None else self._rest(X)  # without UV: the affine start's shape
         for ws, reject in zip(s.stiffness, s.reject, strict=True):
             # preconditioner of the level: the same system with the data blocks
             # replaced by the identity
@@ -509,7 +501,7 @@ class Corresponder:
                 A = A + s.damping * np.eye(3)
                 b = b + s.damping * X
                 if self.uv is not None:
-                    rest, _ = self._part_rest(X)
+                    rest = self._part_rest(X)
                 rhs = ws * self._asap_rhs(X, *rest) + b + s.landmark_weight * (S.T @ landmarks(X, reject))
                 X = self._solve_blocks(ws, StWS, A, rhs, X, lu)
         ans = scene.compute_closest_points(o3d.core.Tensor(X.astype(np.float32)))
@@ -536,8 +528,9 @@ class Corresponder:
 
 def _rotations(S: np.ndarray, iterations: int = 6) -> np.ndarray:
     """Closest rotation to each of ``S`` ((m, 3, 3)): the polar factor by scaled
-    Newton iterations (Higham 1986), several times faster than batched SVD;
-    matrices with det <= 0 (a reflection) get the SVD with the sign fixed."""
+    Newton iterations (Higham 1986). On 25 k near-rotations, 6 iterations take
+    25 ms against 65 ms for batched SVD (medians of 7) and agree to 1e-14. Matrices with
+    det <= 0 (a reflection) get the SVD with the sign fixed."""
     Y = np.array(S, dtype=float)
     det = np.einsum("mi,mi->m", Y[:, :, 0], np.cross(Y[:, :, 1], Y[:, :, 2]))
     good = det > 1e-12 * np.einsum("mij,mij->m", Y, Y) ** 1.5
@@ -566,16 +559,6 @@ def _border_faces(F: np.ndarray, n: int) -> np.ndarray:
     border_v = np.zeros(n, bool)
     border_v[E[cnt[inv.ravel()] == 1].ravel()] = True
     return border_v[F].any(axis=1)
-
-
-def _vertex_normals_of(V: np.ndarray, F: np.ndarray):
-    """Vertices and unit area-weighted vertex normals of a mesh."""
-    Fn = _face_normals(V, F)
-    N = np.zeros_like(V)
-    for k in range(3):
-        for a in range(3):
-            N[:, a] += np.bincount(F[:, k], Fn[:, a], len(V))
-    return V, N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-12)
 
 
 def _stats(x: np.ndarray) -> dict:

@@ -158,6 +158,17 @@ def manifold_report(F: np.ndarray, n_vertices: int) -> dict:
     }
 
 
+def vertex_components(F: np.ndarray, n: int) -> np.ndarray:
+    """(n,) int: connected-component label of every vertex (edges of ``F`` connect)."""
+    import scipy.sparse as sp  # noqa: PLC0415
+    from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
+
+    F = np.asarray(F, dtype=np.int64)
+    i = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
+    j = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
+    return connected_components(sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)), directed=False)[1]
+
+
 def self_intersections(V: np.ndarray, F: np.ndarray) -> int:
     """Number of faces that intersect a non-adjacent face (MeshLab's exact test)."""
     import pymeshlab  # noqa: PLC0415 (heavy; only the checks need it)

@@ -117,7 +117,7 @@ def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
     true = np.load(d / "truth" / "correspondence.npy").astype(float) @ C[:3, :3].T + C[:3, 3]
     e = np.linalg.norm(X - true, axis=1) * 10.0
     assert e.mean() < mean_mm and np.percentile(e, 95) < p95_mm
-    assert fig["surface_distance_cm"]["mean"] < 0.08  # cm; measured 0.049 and 0.058
+    assert fig["surface_distance_cm"]["mean"] < 0.08  # cm; measured 0.050 and 0.060
     assert fig["openings_used"] == ["hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R"]
     assert json.loads((tmp_path / "x.json").read_text())["unit"] == "cm"
 

@@ -1,5 +1,6 @@
 """The whole workflow on the shipped raw_scans, in a copy of the repository."""
 
+import json
 import shutil
 import subprocess
 import sys
@@ -32,8 +33,7 @@ def test_main_job_summarises_every_scan_and_sizes_every_body(work):
     assert len(list((work / "results/clean_scan").glob("*.ply"))) == 11
     corresponded = sorted((work / "results/correspond_scan").glob("*.ply"))
     assert len(corresponded) == 11
-    template = (work / "raw_scans/template/template.json").read_text()
-    n_template = int(template.split('"vertices":')[1].split("}")[0])
+    n_template = json.loads((work / "raw_scans/template/template.json").read_text())["vertices"]
     for ply in corresponded:  # the template's vertex count and order: header says so
         assert f"element vertex {n_template}\n".encode() in ply.read_bytes()[:300]
     for rule in ("summarize_scan", "size_body", "clean_scan", "register_scan", "correspond_scan"):
