@@ -1,11 +1,14 @@
 # Set-up and the two entry points. `make run` and `make test` work on a fresh
 # machine: they install the apt packages open3d needs, make .venv and install the
-# pinned packages (requirements.lock) and this package.
+# pinned packages (requirements.lock) and this package. The tests also need
+# Node.js for the Khronos glTF validator (tests/js, pinned by its package-lock).
 PY ?= python3
 VENV := .venv
 APT_PACKAGES := libusb-1.0-0 libgomp1
 
-.PHONY: setup run test lint raw-scans clean
+JS := tests/js
+
+.PHONY: setup setup-test run test lint raw-scans clean
 
 $(VENV)/.installed: requirements.lock pyproject.toml
 	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
@@ -20,12 +23,22 @@ $(VENV)/.installed: requirements.lock pyproject.toml
 	$(VENV)/bin/pip install -q --no-deps -e .
 	touch $@
 
+$(JS)/node_modules/.installed: $(JS)/package.json $(JS)/package-lock.json
+	@command -v npm >/dev/null 2>&1 || { \
+	  echo "installing apt packages: nodejs npm"; \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq nodejs npm; }
+	npm ci --prefix $(JS) --no-audit --no-fund --loglevel=error
+	touch $@
+
 setup: $(VENV)/.installed
+
+setup-test: setup $(JS)/node_modules/.installed
 
 run: setup
 	$(VENV)/bin/snakemake --cores 2
 
-test: setup
+test: setup-test
 	$(VENV)/bin/ruff check kimono_pipeline tests workflow/scripts
 	$(VENV)/bin/ruff format --check kimono_pipeline tests workflow/scripts
 	$(VENV)/bin/python -m pytest -q

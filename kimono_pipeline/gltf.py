@@ -1,0 +1,157 @@
+"""Binary glTF 2.0 (.glb) of a kimono mesh, with named morph targets.
+
+glTF's unit is the metre: positions (and morph offsets) are converted from the
+package's cm at this edge, and the bolt UV goes into ``TEXCOORD_0`` in metres of
+bolt as well (so a texture of 1 m of bolt per repeat tiles at physical scale).
+glTF keeps attributes per vertex, so vertices are split where the UV is
+discontinuous (seams, the ohashori jump): :func:`split_by_uv` gives the template
+vertex of every glTF vertex.
+
+pygltflib writes the container; the buffer is laid out here, byte for byte the
+same for the same arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pygltflib
+
+#: cm -> m.
+M_PER_CM = 0.01
+
+
+def split_by_uv(F: np.ndarray, uv_corners: np.ndarray):
+    """One glTF vertex per distinct (template vertex, UV) pair.
+
+    Parameters
+    ----------
+    F : (m, 3) int
+    uv_corners : (m, 3, 2) float
+        UV of every face corner.
+
+    Returns
+    -------
+    vertex : (k,) int
+        Template vertex of every glTF vertex.
+    uv : (k, 2) float
+    faces : (m, 3) int
+        ``F`` re-indexed into the glTF vertices.
+    """
+    corner_v = np.asarray(F, dtype=np.int64).ravel()
+    corner_uv = np.asarray(uv_corners, dtype=np.float64).reshape(-1, 2)
+    # UVs of one vertex that agree to 1e-6 cm are the same point of the bolt
+    key = np.column_stack([corner_v, np.round(corner_uv * 1e6).astype(np.int64)])
+    uniq, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    return uniq[:, 0], corner_uv[first], inv.reshape(-1, 3)
+
+
+def _vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    N = np.zeros_like(V)
+    for c in range(3):
+        np.add.at(N, F[:, c], n)
+    length = np.linalg.norm(N, axis=1, keepdims=True)
+    return N / np.where(length > 0, length, 1.0)
+
+
+def glb_bytes(
+    V: np.ndarray,
+    F: np.ndarray,
+    uv_corners: np.ndarray | None = None,
+    *,
+    morph_offsets: np.ndarray | None = None,
+    target_names=None,
+    name: str = "kimono",
+    extras: dict | None = None,
+) -> bytes:
+    """A .glb of one mesh, optionally with morph targets.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, cm.
+    F : (m, 3) int
+        Triangles, counter-clockwise seen from outside.
+    uv_corners : (m, 3, 2) float, optional
+        Bolt UV per face corner, cm.
+    morph_offsets : (t, n, 3) float, optional
+        Per-target vertex offsets from ``V``, cm.
+    target_names : sequence of str, optional
+        One name per target (``mesh.extras.targetNames``, read by Blender and three.js).
+    name : str
+    extras : dict, optional
+        Written into the asset's ``extras``.
+    """
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    if uv_corners is not None:
+        vertex, uv, faces = split_by_uv(F, uv_corners)
+    else:
+        vertex, uv, faces = np.arange(len(V)), None, F
+    normals = _vertex_normals(V, F)[vertex]
+    chunks, views, accessors = [], [], []
+
+    def add(arr, *, target=None, kind="VEC3", minmax=False):
+        data = np.ascontiguousarray(arr).tobytes()
+        offset = sum(len(c) for c in chunks)
+        chunks.append(data + b"\0" * (-len(data) % 4))
+        views.append(pygltflib.BufferView(buffer=0, byteOffset=offset, byteLength=len(data), target=target))
+        comp = pygltflib.UNSIGNED_INT if arr.dtype == np.uint32 else pygltflib.FLOAT
+        acc = pygltflib.Accessor(
+            bufferView=len(views) - 1,
+            componentType=comp,
+            count=int(len(arr) if kind != "SCALAR" else arr.size),
+            type=kind,
+        )
+        if minmax:
+            acc.min = [float(x) for x in arr.min(axis=0)]
+            acc.max = [float(x) for x in arr.max(axis=0)]
+        accessors.append(acc)
+        return len(accessors) - 1
+
+    position = add((V[vertex] * M_PER_CM).astype(np.float32), target=pygltflib.ARRAY_BUFFER, minmax=True)
+    normal = add(normals.astype(np.float32), target=pygltflib.ARRAY_BUFFER)
+    attributes = pygltflib.Attributes(POSITION=position, NORMAL=normal)
+    if uv is not None:
+        attributes.TEXCOORD_0 = add(
+            (uv * M_PER_CM).astype(np.float32), target=pygltflib.ARRAY_BUFFER, kind="VEC2"
+        )
+    targets = []
+    if morph_offsets is not None:
+        for d in np.asarray(morph_offsets, dtype=np.float64):
+            targets.append(
+                pygltflib.Attributes(POSITION=add((d[vertex] * M_PER_CM).astype(np.float32), minmax=True))
+            )
+    indices = add(faces.astype(np.uint32).ravel(), target=pygltflib.ELEMENT_ARRAY_BUFFER, kind="SCALAR")
+    mesh_extras = {"template_vertex_count": int(len(V))}
+    if targets:
+        mesh_extras["targetNames"] = [str(t) for t in target_names]
+    mesh = pygltflib.Mesh(
+        name=name,
+        primitives=[pygltflib.Primitive(attributes=attributes, indices=indices, material=0, targets=targets)],
+        weights=[0.0] * len(targets) if targets else None,
+        extras=mesh_extras,
+    )
+    blob = b"".join(chunks)
+    gltf = pygltflib.GLTF2(
+        asset=pygltflib.Asset(version="2.0", generator="kimono_pipeline", extras=extras or {}),
+        scene=0,
+        scenes=[pygltflib.Scene(nodes=[0])],
+        nodes=[pygltflib.Node(mesh=0, name=name)],
+        meshes=[mesh],
+        materials=[
+            pygltflib.Material(
+                name="cloth",
+                doubleSided=True,  # single-layer cloth: its inside shows at the openings
+                pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
+                    baseColorFactor=[0.8, 0.8, 0.8, 1.0], metallicFactor=0.0, roughnessFactor=0.9
+                ),
+            )
+        ],
+        accessors=accessors,
+        bufferViews=views,
+        buffers=[pygltflib.Buffer(byteLength=len(blob))],
+    )
+    gltf.extras = {}
+    gltf.set_binary_blob(blob)
+    return b"".join(gltf.save_to_bytes())
