@@ -9,11 +9,12 @@ configfile: "config.yaml"
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/scans.smk"
+include: "workflow/rules/library.smk"
 include: "workflow/rules/bodies.smk"
 
 
 rule all:
     input:
         "results/summarize_scans/summary.tsv",
-        expand("results/correspond_scan/{scan}.ply", scan=SCAN_IDS),
+        "results/library/library.npz",
         expand("results/size_body/{body}.json", body=BODY_NAMES),

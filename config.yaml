@@ -33,6 +33,39 @@ correspond:
   landmark_openings: [hem, fold, neck, cuff_L, cuff_R, underarm_L, underarm_R]
   max_surface_distance: 0.5          # mean; above: the job fails (not this garment)
 
+# build_parts: which garment pieces each part holds, the body measurements that
+# drive it (method.md step 2) and the dimensions it carries. The skirt layer is
+# the part of the body pieces under the ohashori fold, down to the hem.
+parts:
+  upper_body:
+    pieces: [migoro_L, migoro_R, okumi_L, okumi_R]
+    layer: upper
+    measurements: [height, bust]
+    dimensions: [kitake, katahaba, yuki, dakihaba, miyatsuguchi]
+  lower_body:
+    pieces: [migoro_L, migoro_R, okumi_L, okumi_R]
+    layer: skirt
+    measurements: [height, hip, waist]
+    dimensions: [kitake, maehaba, ushirohaba, okumihaba]
+  sleeves:
+    pieces: [sode_L, sode_R]
+    measurements: [yuki, height]
+    dimensions: [yuki, sodehaba, sodetake, sodetsuke, sodeguchi]
+  collar:
+    pieces: [eri, tomoeri]
+    measurements: [height, bust]
+    # the collar lies over the neck end of the lines that start at the centre back
+    dimensions: [erihaba, erikata_aki, kurikoshi, kitake, katahaba, yuki, dakihaba]
+
+# measure_scan: a corresponded scan goes into the library only when it is close
+# to its scan and its large dimensions agree with the sizing formulas applied to
+# its manifest row (a scan filed under another body fails here, naming itself)
+library:
+  accept:
+    max_surface_distance: 0.15       # cm, mean
+    dimensions: [kitake, yuki, sodetake, maehaba, ushirohaba]
+    max_dimension_deviation: 0.06    # relative
+
 # Bodies to fit (issue: fitting). Measurements of the wearer, cm.
 bodies:
   - {name: petite, height: 148, bust: 79, waist: 60, hip: 86, yuki: 61}

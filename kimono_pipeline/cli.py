@@ -76,6 +76,25 @@ def main(argv=None) -> int:
         help="writes clean.ply, registered.ply, corresponded.ply and clean/register/correspond.json",
     )
 
+    for name, text in (
+        ("build-parts", "template -> parts.npz/.json (face label per part, seams)"),
+        ("build-edge-sets", "template -> parts and edge_sets.npz/.json (measuring lines per part)"),
+    ):
+        p = sub.add_parser(name, help=text)
+        p.add_argument("--config", default="config.yaml", help="its template and parts: are used")
+        p.add_argument("--out", required=True)
+
+    p = sub.add_parser(
+        "build-library", help="corresponded scans -> library.npz, library.glb, dimensions.csv (cm; glb in m)"
+    )
+    p.add_argument("--config", default="config.yaml", help="manifest, template, base_scan, parts, library")
+    p.add_argument(
+        "--corresponded",
+        default="results/correspond_scan",
+        help="directory of <id>.ply and <id>.json from correspond-scan, one per manifest row",
+    )
+    p.add_argument("--out", required=True, help="also gets parts.npz, edge_sets.npz and measure/<id>.json")
+
     a = ap.parse_args(argv)
     try:
         return _dispatch(a)
@@ -167,12 +186,53 @@ def _dispatch(a) -> int:
         fig = run_correspond(registered, a.template, out / "corresponded.ply", out / "correspond.json")
         print(json.dumps({k: fig[k] for k in ("surface_distance_cm", "openings_used")}))
         return 0
+    if a.cmd in ("build-parts", "build-edge-sets", "build-library"):
+        return _library_stages(a)
     if a.cmd == "summarize-scan":
         from .summary import run
 
         print(json.dumps(run(a.scan, a.out)))
         return 0
     raise AssertionError(a.cmd)
+
+
+def _library_stages(a) -> int:
+    from pathlib import Path
+
+    from . import edge_sets, library, parts
+    from .manifest import load_config, load_manifest
+
+    cfg = load_config(a.config)
+    out = Path(a.out)
+    if a.cmd == "build-library":  # every input first: no stage output is written for a run that cannot end
+        rows = load_manifest(cfg["manifest"])
+        src = Path(a.corresponded)
+        plys = {r["id"]: src / f"{r['id']}.ply" for r in rows}
+        measures = {r["id"]: out / "measure" / f"{r['id']}.json" for r in rows}
+        for r in rows:
+            for f in (plys[r["id"]], src / f"{r['id']}.json"):
+                if not f.is_file():
+                    raise ValueError(f"{f}: missing: run correspond-scan for scan {r['id']} first")
+    fig = parts.run(cfg["template"], out / "parts.npz", out / "parts.json", parts=cfg["parts"])
+    if a.cmd == "build-parts":
+        print(json.dumps(fig["faces_per_part"]))
+        return 0
+    fig = edge_sets.run(
+        cfg["template"], out / "parts.npz", out / "edge_sets.npz", out / "edge_sets.json", parts=cfg["parts"]
+    )
+    if a.cmd == "build-edge-sets":
+        print(json.dumps(fig["parts"]))
+        return 0
+    for r in rows:
+        library.run_measure(
+            r["id"], r, plys[r["id"]], src / f"{r['id']}.json", cfg["template"], out / "edge_sets.npz",
+            measures[r["id"]], accept=cfg["library"]["accept"],
+        )  # fmt: skip
+    fig = library.run(
+        rows, cfg["base_scan"], plys, measures, cfg["template"], out / "parts.npz", out / "edge_sets.npz", out
+    )
+    print(json.dumps({"base": fig["base"], "targets": fig["targets"], "out": str(out / "library.npz")}))
+    return 0
 
 
 def _spec_from_template(path) -> dict:

@@ -20,6 +20,12 @@ SA_HALF_STRIP = 1.2  # allowance on the cut edge of a half-width strip (3分)
 #: Relative tolerance for "a measured dimension equals its tailoring value".
 DIMENSION_RTOL = 0.005
 
+#: An edge set measured on the template may differ this much (relative) from the
+#: template's own tailoring dimension: the grid lines of the shipped template
+#: reach 0.13 % at worst (衿肩明き follows the curved collar seam); a line drawn
+#: one row or column off is several per cent out.
+EDGE_SET_TEMPLATE_RTOL = 0.002
+
 #: Accepted range of per-triangle singular values of the UV->3D map.
 STRETCH_RANGE = (0.9, 1.1)
 STRETCH_AREA_FRACTION = 0.95

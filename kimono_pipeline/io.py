@@ -73,6 +73,8 @@ def write_npy(path, arr) -> None:
 
 
 def write_npz(path, **arrays) -> None:
+    """Atomic compressed .npz; numpy stamps every member 1980-01-01, so equal
+    arrays give equal bytes."""
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, **arrays)
@@ -129,3 +131,30 @@ def write_obj(path, V, F, uv_corners=None, groups=None, group_names=None, commen
         else:
             lines.append(f"f {a} {b} {c}")
     write_text(path, "\n".join(lines) + "\n")
+
+
+#: Arrays every template.npz carries (the virtual tailor writes them; a real
+#: template made in a CAD tool would have to carry the same).
+TEMPLATE_FIELDS = ("V", "F", "uv_corners", "face_part", "part_names", "dims_json", "info_json")
+
+
+def load_template(template_dir) -> dict:
+    """The base template's arrays (cm): ``V`` (n, 3), ``F`` (m, 3), ``uv_corners``
+    (m, 3, 2), ``face_part`` (m,), ``part_names``, every ``edges_<dimension>``
+    (k, 2), and the decoded ``dims`` and ``info``.
+
+    Raises ValueError naming the file and the field that is missing.
+    """
+    path = Path(template_dir) / "template.npz"
+    if not path.is_file():
+        raise ValueError(f"{path}: template not found")
+    with np.load(path) as z:
+        missing = [k for k in TEMPLATE_FIELDS if k not in z.files]
+        if missing:
+            raise ValueError(f"{path}: field(s) {missing} missing; expected {list(TEMPLATE_FIELDS)}")
+        t = {k: z[k] for k in z.files}
+    t["part_names"] = [str(p) for p in t["part_names"]]
+    t["dims"] = json.loads(str(t["dims_json"]))
+    t["info"] = json.loads(str(t["info_json"]))
+    t["path"] = str(path)
+    return t

@@ -1,12 +1,15 @@
 """The whole workflow on the shipped raw_scans, in a copy of the repository."""
 
 import json
+import re
 import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
+from kimono_pipeline.manifest import load_ply
 from tests.conftest import ROOT
 
 pytestmark = pytest.mark.workflow
@@ -36,7 +39,8 @@ def test_main_job_summarises_every_scan_and_sizes_every_body(work):
     n_template = json.loads((work / "raw_scans/template/template.json").read_text())["vertices"]
     for ply in corresponded:  # the template's vertex count and order: header says so
         assert f"element vertex {n_template}\n".encode() in ply.read_bytes()[:300]
-    for rule in ("summarize_scan", "size_body", "clean_scan", "register_scan", "correspond_scan"):
+    rules = ("summarize_scan", "size_body", "clean_scan", "register_scan", "correspond_scan", "measure_scan")
+    for rule in rules + ("build_parts", "build_edge_sets", "build_library"):
         assert any((work / "logs" / rule).iterdir())
         assert any((work / "benchmarks/rule_benchmarks" / rule).iterdir())
     again = subprocess.run(SNAKEMAKE + ["--cores", "2", "-n"], cwd=work, capture_output=True, text=True)
@@ -56,3 +60,149 @@ def test_bad_manifest_row_stops_with_row_and_field(work, tmp_path):
     assert r.returncode != 0
     out = r.stdout + r.stderr
     assert "row 3" in out and "field 'role'" in out and str(bad) in out
+
+
+#: Issue 3's dimension figures are not reached yet: these bounds catch a
+#: regression of today's correspondence (per scan: mean 2.2-5.0 %, the five long
+#: dimensions within 4.4 %), they are not the targets.
+DIMENSION_MEAN_BOUND = 0.055
+LONG_DIMENSIONS = ("kitake", "yuki", "sodetake", "maehaba", "ushirohaba")
+LONG_DIMENSION_BOUND = 0.05
+
+
+def test_library_holds_every_scan_as_offsets_from_the_base(work):
+    lib = work / "results/library"
+    z = np.load(lib / "library.npz")
+    rows = [line.split("\t") for line in (work / "raw_scans/manifest.tsv").read_text().splitlines()[1:]]
+    ids = [r[0] for r in rows]
+    assert list(z["shape_names"]) == ids  # the base is the manifest's first row here
+    assert list(z["target_names"]) == ids[1:]
+    assert z["target_offsets"].shape == (10,) + z["base_V"].shape
+    _, base, F = load_ply(work / "results/correspond_scan/base_9AR.ply")
+    assert np.array_equal(F, z["F"]) and np.allclose(base, z["base_V"], atol=0)
+    for i, sid in enumerate(ids[1:]):
+        _, X, _ = load_ply(work / f"results/correspond_scan/{sid}.ply")
+        assert np.allclose(z["base_V"] + z["target_offsets"][i], X, atol=1e-6), sid
+    assert z["body_measurements"].tolist() == [[float(x) for x in r[2:7]] for r in rows]
+    hashes = dict(zip(z["input_names"], z["input_sha256"], strict=True))
+    import hashlib
+
+    ply = (work / "results/correspond_scan/tall_9AT.ply").read_bytes()
+    assert hashes["corresponded/tall_9AT.ply"] == hashlib.sha256(ply).hexdigest()
+    # measured dimensions against the generator's truth (the library never reads it)
+    names = list(z["dimension_names"])
+    for i, sid in enumerate(z["shape_names"]):
+        truth = json.loads((work / f"raw_scans/{sid}/truth/dimensions.json").read_text())
+        rel = np.array([z["dimensions"][i, j] / truth[d] - 1 for j, d in enumerate(names)])
+        assert np.abs(rel).mean() <= DIMENSION_MEAN_BOUND, (sid, rel)
+        assert max(abs(rel[names.index(d)]) for d in LONG_DIMENSIONS) <= LONG_DIMENSION_BOUND, sid
+    csv = (lib / "dimensions.csv").read_text().splitlines()
+    assert len(csv) == 12 and csv[0].startswith("shape,role,body_height_cm")
+    assert float(csv[1].split(",")[2 + 5 + names.index("kitake")]) == pytest.approx(
+        z["dimensions"][0, names.index("kitake")], abs=1e-4
+    )
+    r = subprocess.run(
+        ["node", "validate_gltf.mjs", str(lib / "library.glb")],
+        cwd=ROOT / "tests/js",
+        capture_output=True,
+        text=True,
+    )
+    report = json.loads(r.stdout)
+    assert r.returncode == 0 and report["errors"] == 0, report
+    r = subprocess.run(
+        ["node", "load_three.mjs", str(lib / "library.glb")],
+        cwd=ROOT / "tests/js",
+        capture_output=True,
+        text=True,
+    )
+    (mesh,) = json.loads(r.stdout)["meshes"]
+    assert list(mesh["morphTargets"]) == ids[1:] and mesh["morphPositions"] == 10
+    # the CLI builds the same library from the same corresponded scans
+    cli = [sys.executable, "-m", "kimono_pipeline.cli", "build-library", "--out", str(work / "cli_library")]
+    assert subprocess.run(cli, cwd=work, capture_output=True).returncode == 0
+    assert (work / "cli_library/library.npz").read_bytes() == (lib / "library.npz").read_bytes()
+
+
+def _dry_run_jobs(work) -> set:
+    r = subprocess.run(SNAKEMAKE + ["--cores", "2", "-n"], cwd=work, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-3000:]
+    jobs, rule = set(), None
+    for line in (r.stdout + r.stderr).splitlines():
+        m = re.match(r"^(?:local)?rule (\w+):", line)
+        if m:
+            if rule:
+                jobs.add((rule, ""))
+            rule = m.group(1)
+        m = re.match(r"^\s+wildcards: (.*)$", line)
+        if m and rule:
+            jobs.add((rule, m.group(1)))
+            rule = None
+    if rule:
+        jobs.add((rule, ""))
+    return jobs
+
+
+@pytest.fixture
+def extra_scan(work):
+    """Add raw_scans/<new> (a copy of another scan's files) and its manifest row; undo after."""
+    manifest = work / "raw_scans/manifest.tsv"
+    original = manifest.read_text()
+    added = []
+
+    def add(new, like, body):
+        shutil.copytree(
+            work / "raw_scans" / like, work / "raw_scans" / new, ignore=shutil.ignore_patterns("truth")
+        )
+        with open(manifest, "a") as f:
+            f.write("\t".join([new, "target", *map(str, body), f"copy of {like}"]) + "\n")
+        added.append(new)
+
+    yield add
+    manifest.write_text(original)
+    for new in added:
+        shutil.rmtree(work / "raw_scans" / new)
+
+
+def test_adding_a_scanned_size_reruns_only_its_jobs_and_the_library(work, extra_scan):
+    assert _dry_run_jobs(work) == set()  # nothing to do after the main job
+    extra_scan("S_7AR_again", "S_7AR", [153, 80, 61, 89, 63])
+    new = "scan=S_7AR_again"
+    expected = {
+        (r, new) for r in ("summarize_scan", "clean_scan", "register_scan", "correspond_scan", "measure_scan")
+    }
+    # the library and the scan table are built from every scan; the parts, the
+    # edge sets, the other scans and the bodies' sizing do not change
+    expected |= {("build_library", ""), ("summarize_scans", ""), ("all", "")}
+    assert _dry_run_jobs(work) == expected
+
+
+def test_rejected_scan_stops_the_library_and_keeps_the_last_one(work, extra_scan):
+    lib = work / "results/library"
+    before = {p.name: p.read_bytes() for p in lib.iterdir()}
+    # petite's kimono filed under a tall body: its dimensions give it away
+    extra_scan("tall_mixup", "petite_7AP", [168, 85, 66, 93, 69])
+    r = subprocess.run(SNAKEMAKE + ["--cores", "2"], cwd=work, capture_output=True, text=True)
+    out = r.stdout + r.stderr
+    assert r.returncode != 0
+    assert "results/correspond_scan/tall_mixup.ply (scan tall_mixup): rejected: kitake measures" in out
+    assert {p.name: p.read_bytes() for p in lib.iterdir()} == before
+    for rule in ("clean_scan", "register_scan", "correspond_scan"):
+        for p in (work / "results" / rule).glob("tall_mixup.*"):
+            p.unlink()
+
+
+def test_regenerating_on_one_core_is_byte_identical(work):
+    outputs = ["results/library", "results/build_parts", "results/build_edge_sets", "results/measure_scan"]
+    outputs += ["results/correspond_scan", "results/register_scan", "results/clean_scan"]
+
+    def snapshot():
+        return {
+            str(p.relative_to(work)): p.read_bytes() for d in outputs for p in sorted((work / d).iterdir())
+        }
+
+    before = snapshot()
+    r = subprocess.run(SNAKEMAKE + ["--cores", "1", "--forceall"], cwd=work, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-3000:]
+    after = snapshot()
+    assert after.keys() == before.keys()
+    assert [k for k in before if before[k] != after[k]] == []

@@ -34,3 +34,7 @@ def scan_files(wildcards):
 
 def body_params(wildcards):
     return next(b for b in config["bodies"] if b["name"] == wildcards.body)
+
+
+def scan_row(wildcards):
+    return next(r for r in SCANS if r["id"] == wildcards.scan)

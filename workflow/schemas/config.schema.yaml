@@ -46,6 +46,45 @@ properties:
         contains: {const: hem}
       max_surface_distance: {type: number, exclusiveMinimum: 0}
     additionalProperties: false
+  parts:
+    type: object
+    description: part name -> the garment pieces it holds (build_parts)
+    minProperties: 1
+    propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_]*$"}
+    additionalProperties:
+      type: object
+      properties:
+        pieces:
+          type: array
+          minItems: 1
+          uniqueItems: true
+          items: {enum: [migoro_L, migoro_R, sode_L, sode_R, okumi_L, okumi_R, eri, tomoeri]}
+        layer: {enum: [any, upper, skirt]}
+        measurements:
+          type: array
+          minItems: 1
+          uniqueItems: true
+          items: {enum: [height, bust, waist, hip, yuki]}
+        dimensions:
+          type: array
+          minItems: 1
+          uniqueItems: true
+          items: {type: string}
+      required: [pieces, measurements, dimensions]
+      additionalProperties: false
+  library:
+    type: object
+    properties:
+      accept:
+        type: object
+        properties:
+          max_surface_distance: {type: number, exclusiveMinimum: 0}
+          dimensions: {type: array, items: {type: string}, uniqueItems: true}
+          max_dimension_deviation: {type: number, exclusiveMinimum: 0, maximum: 1}
+        required: [max_surface_distance, dimensions, max_dimension_deviation]
+        additionalProperties: false
+    required: [accept]
+    additionalProperties: false
   bodies:
     type: array
     minItems: 1
@@ -61,5 +100,5 @@ properties:
         neck: {type: number}
       required: [name, height, bust, waist, hip]
       additionalProperties: false
-required: [manifest, template, base_scan, sizing, clean, register, correspond, bodies]
+required: [manifest, template, base_scan, sizing, clean, register, correspond, parts, library, bodies]
 additionalProperties: false

@@ -1,0 +1,286 @@
+"""The target-shape library: every corresponded scan as offsets from the base.
+
+Two stages:
+
+- ``measure_scan`` (one job per scan): the corresponded mesh is checked (the
+  template's vertex count and faces, finite, close to its scan) and measured
+  along every edge set; a scan whose large dimensions are far from what the
+  sizing formulas give for its manifest body is rejected. A rejected scan fails
+  its own job, so the library job never starts and the previous library stays
+  as it was.
+- ``build_library``: library.npz (the master), library.glb (one named morph
+  target per target) and dimensions.csv.
+
+All lengths in cm (the glb is in metres, glTF's unit).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numpy as np
+
+from .manifest import NUMERIC
+from .measure import UV_EDGE_SETS, dimensions
+
+#: Body measurements stored per shape, in this order (the manifest's columns).
+BODY_FIELDS = NUMERIC
+
+
+class LibraryError(ValueError):
+    """A scan that cannot go into the library, or a library that cannot be built."""
+
+
+def sha256(path) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def load_corresponded(ply, template_F: np.ndarray, *, scan: str) -> np.ndarray:
+    """(n, 3) float vertices of a corresponded PLY; checks the template's topology."""
+    from .manifest import load_ply  # noqa: PLC0415
+
+    _, V, F = load_ply(ply, LibraryError)
+    if (
+        len(V) != int(template_F.max()) + 1
+        or F.shape != template_F.shape
+        or not np.array_equal(F, template_F)
+    ):
+        raise LibraryError(
+            f"{ply} (scan {scan}): expected the template's {int(template_F.max()) + 1} vertices and "
+            f"{len(template_F)} faces in its order, got {len(V)} vertices and {len(F)} faces"
+        )
+    return np.asarray(V, dtype=np.float64)
+
+
+def measure_3d(V: np.ndarray, edges: dict) -> dict:
+    """Every 3D-measured dimension (cm) of ``V`` along ``edges``; 繰越 and other
+    UV-measured ones are left out (a corresponded scan carries the template's UV)."""
+    return dimensions(V, {k: e for k, e in sorted(edges.items()) if k not in UV_EDGE_SETS})
+
+
+def check_scan(measured: dict, body: dict, figures: dict, *, accept: dict, scan: str, ply) -> dict:
+    """Accept or reject one corresponded scan; returns the deviations checked.
+
+    ``accept``: ``max_surface_distance`` (cm, mean, from correspond's figures)
+    and ``max_dimension_deviation`` (relative) for each of ``dimensions``,
+    against the sizing formulas applied to the manifest's body measurements.
+    A scan filed under the wrong row, or a fit that slid, fails here.
+    """
+    from .sizing import tailoring_dimensions  # noqa: PLC0415
+
+    surface = figures["surface_distance_cm"]["mean"]
+    if surface > accept["max_surface_distance"]:
+        raise LibraryError(
+            f"{ply} (scan {scan}): rejected: mean surface distance {surface:.3f} cm "
+            f"(at most {accept['max_surface_distance']} cm)"
+        )
+    expected = tailoring_dimensions(**{k: body[k] for k in BODY_FIELDS})
+    out = {}
+    for name in accept["dimensions"]:
+        dev = (measured[name] - expected[name]) / expected[name]
+        out[name] = {"measured_cm": measured[name], "sizing_cm": float(expected[name]), "deviation": dev}
+        if abs(dev) > accept["max_dimension_deviation"]:
+            raise LibraryError(
+                f"{ply} (scan {scan}): rejected: {name} measures {measured[name]:.1f} cm, the sizing of its "
+                f"manifest body ({', '.join(f'{k} {body[k]:g}' for k in BODY_FIELDS)}) gives "
+                f"{expected[name]:.1f} cm ({100 * dev:+.1f} %, at most "
+                f"{100 * accept['max_dimension_deviation']:g} %)"
+            )
+    return out
+
+
+def run_measure(
+    scan: str, row: dict, corresponded_ply, correspond_json, template_dir, edge_sets_npz, out_json, *, accept
+):
+    """Stage ``measure_scan``: one corresponded scan -> its dimensions JSON (cm)."""
+    import json  # noqa: PLC0415
+
+    from .edge_sets import load_edge_sets  # noqa: PLC0415
+    from .io import load_template, round_floats, write_json  # noqa: PLC0415
+
+    t = load_template(template_dir)
+    V = load_corresponded(corresponded_ply, t["F"], scan=scan)
+    with open(correspond_json, encoding="utf-8") as f:
+        figures = json.load(f)
+    measured = measure_3d(V, load_edge_sets(edge_sets_npz)["edges"])
+    checked = check_scan(measured, row, figures, accept=accept, scan=scan, ply=corresponded_ply)
+    fig = {
+        "scan": scan,
+        "role": row["role"],
+        "unit": "cm",
+        "body": {k: row[k] for k in BODY_FIELDS},
+        "dimensions": measured,
+        "checked_against_sizing": checked,
+        "surface_distance_cm_mean": figures["surface_distance_cm"]["mean"],
+        "corresponded_sha256": sha256(corresponded_ply),
+    }
+    write_json(out_json, round_floats(fig, 6))
+    return fig
+
+
+def build_library(base: np.ndarray, targets: list, template: dict, parts: dict, edge_sets: dict) -> dict:
+    """The library's arrays.
+
+    Parameters
+    ----------
+    base : (n, 3) float
+        The corresponded base scan, cm.
+    targets : list of (name, (n, 3) float)
+        The corresponded target scans, in manifest order.
+    template : dict
+        :func:`kimono_pipeline.io.load_template`.
+    parts : dict
+        ``face_part`` (m,) int, ``part_names``, ``seams`` {(a, b): (k,) int}.
+    edge_sets : dict
+        :func:`kimono_pipeline.edge_sets.load_edge_sets`.
+
+    Returns
+    -------
+    dict of arrays, the members of library.npz (see :func:`run`).
+    """
+    names = [n for n, _ in targets]
+    offsets = np.stack([V - base for _, V in targets]) if targets else np.zeros((0,) + base.shape)
+    shapes = [base] + [V for _, V in targets]
+    dim_names = sorted(measure_3d(base, edge_sets["edges"]))
+    table = np.array([[measure_3d(V, edge_sets["edges"])[d] for d in dim_names] for V in shapes])
+    arrays = {
+        "unit": np.array("cm"),
+        "base_V": base,
+        "F": template["F"],
+        "uv_corners": template["uv_corners"],
+        "piece": template["face_part"],
+        "piece_names": np.array(template["part_names"]),
+        "face_part": parts["face_part"],
+        "part_names": np.array(parts["part_names"]),
+        "target_names": np.array(names, dtype=str),
+        "target_offsets": offsets,
+        "dimension_names": np.array(dim_names),
+        "dimensions": table,
+    }
+    for (a, b), idx in parts["seams"].items():
+        arrays[f"seam__{parts['part_names'][a]}__{parts['part_names'][b]}"] = idx
+    arrays.update({f"edges__{k}": e for k, e in edge_sets["edges"].items()})
+    arrays.update({f"part_edges__{p}__{d}": e for (p, d), e in edge_sets["part_edges"].items()})
+    return arrays
+
+
+def load_parts(parts_npz) -> dict:
+    """Read build_parts' npz: ``face_part``, ``part_names`` and ``seams``."""
+    with np.load(parts_npz) as z:
+        names = [str(p) for p in z["part_names"]]
+        seams = {}
+        for k in z.files:
+            if k.startswith("seam__"):
+                a, b = k.split("__")[1:]
+                seams[(names.index(a), names.index(b))] = z[k]
+        return {"face_part": z["face_part"], "part_names": names, "seams": dict(sorted(seams.items()))}
+
+
+def dimensions_csv(shape_names, roles, bodies: np.ndarray, dim_names, table: np.ndarray) -> str:
+    """One row per shape: name, role, body measurements, dimensions (cm)."""
+    head = ["shape", "role"] + [f"body_{k}_cm" for k in BODY_FIELDS] + [f"{d}_cm" for d in dim_names]
+    rows = [",".join(head)]
+    for name, role, body, dims in zip(shape_names, roles, bodies, table, strict=True):
+        rows.append(",".join([name, role] + [f"{x:g}" for x in body] + [f"{x:.4f}" for x in dims]))
+    return "\n".join(rows) + "\n"
+
+
+def run(
+    scans: list, base_scan: str, plys: dict, measures: dict, template_dir, parts_npz, edge_sets_npz, out_dir
+):
+    """Stage ``build_library``.
+
+    Parameters
+    ----------
+    scans : list of dict
+        Manifest rows (``id``, ``role``, body measurements), manifest order.
+    base_scan : str
+        Id of the base row.
+    plys, measures : dict
+        Scan id -> corresponded PLY, and -> its measure_scan JSON.
+    out_dir : path
+        Gets library.npz, library.glb, dimensions.csv and library.json.
+
+    Everything is built in memory first and written file by file atomically, so
+    a failure leaves no new file half-written.
+    """
+    import json  # noqa: PLC0415
+
+    from .edge_sets import load_edge_sets  # noqa: PLC0415
+    from .gltf import glb_bytes  # noqa: PLC0415
+    from .io import load_template, round_floats, write_bytes, write_json, write_npz, write_text  # noqa: PLC0415
+
+    out = Path(out_dir)
+    t = load_template(template_dir)
+    parts = load_parts(parts_npz)
+    sets = load_edge_sets(edge_sets_npz)
+    ids = [r["id"] for r in scans]
+    if base_scan not in ids:
+        raise LibraryError(f"base scan {base_scan!r} is not a row of the manifest ({ids})")
+    for sid in ids:
+        with open(measures[sid], encoding="utf-8") as f:
+            m = json.load(f)
+        if m["corresponded_sha256"] != sha256(plys[sid]):
+            raise LibraryError(
+                f"{measures[sid]} (scan {sid}): measured another {plys[sid]} than the one here"
+            )
+    base = load_corresponded(plys[base_scan], t["F"], scan=base_scan)
+    targets = [(sid, load_corresponded(plys[sid], t["F"], scan=sid)) for sid in ids if sid != base_scan]
+    arrays = build_library(base, targets, t, parts, sets)
+    order = [base_scan] + [sid for sid, _ in targets]
+    rows = {r["id"]: r for r in scans}
+    bodies = np.array([[rows[s][k] for k in BODY_FIELDS] for s in order], dtype=np.float64)
+    arrays["shape_names"] = np.array(order)
+    arrays["body_fields"] = np.array(BODY_FIELDS)
+    arrays["body_measurements"] = bodies
+    inputs = {"template.npz": t["path"], "parts.npz": parts_npz, "edge_sets.npz": edge_sets_npz}
+    inputs.update({f"corresponded/{s}.ply": plys[s] for s in order})
+    arrays["input_names"] = np.array(list(inputs))
+    arrays["input_sha256"] = np.array([sha256(p) for p in inputs.values()])
+    glb = glb_bytes(
+        base,
+        t["F"],
+        t["uv_corners"],
+        morph_offsets=arrays["target_offsets"],
+        target_names=[s for s, _ in targets],
+        name="kimono_library",
+        extras={
+            "unit": "m",
+            "uv_unit": "m of bolt",
+            "base": base_scan,
+            "source": "kimono_pipeline build_library",
+        },
+    )
+    csv = dimensions_csv(
+        order, [rows[s]["role"] for s in order], bodies, list(arrays["dimension_names"]), arrays["dimensions"]
+    )
+    fig = {
+        "unit": "cm",
+        "base": base_scan,
+        "targets": [s for s, _ in targets],
+        "vertices": int(len(base)),
+        "faces": int(len(t["F"])),
+        "parts": parts["part_names"],
+        "dimensions": {
+            s: dict(zip(arrays["dimension_names"].tolist(), row.tolist(), strict=True))
+            for s, row in zip(order, arrays["dimensions"], strict=True)
+        },
+        "offset_cm_max": {
+            s: float(np.linalg.norm(o, axis=1).max())
+            for s, o in zip(arrays["target_names"].tolist(), arrays["target_offsets"], strict=True)
+        },
+        "input_sha256": dict(
+            zip(arrays["input_names"].tolist(), arrays["input_sha256"].tolist(), strict=True)
+        ),
+    }
+    write_npz(out / "library.npz", **arrays)
+    write_bytes(out / "library.glb", glb)
+    write_text(out / "dimensions.csv", csv)
+    write_json(out / "library.json", round_floats(fig, 6))
+    return fig
