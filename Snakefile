@@ -18,3 +18,4 @@ rule all:
         "results/summarize_scans/summary.tsv",
         "results/library/library.npz",
         expand("results/size_body/{body}.json", body=BODY_NAMES),
+        expand("results/fit_body/{body}/fit.json", body=BODY_NAMES),

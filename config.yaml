@@ -40,7 +40,7 @@ parts:
   upper_body:
     pieces: [migoro_L, migoro_R, okumi_L, okumi_R]
     layer: upper
-    measurements: [height, bust]
+    measurements: [height, bust, yuki]
     dimensions: [kitake, katahaba, yuki, dakihaba, miyatsuguchi]
   lower_body:
     pieces: [migoro_L, migoro_R, okumi_L, okumi_R]
@@ -49,11 +49,11 @@ parts:
     dimensions: [kitake, maehaba, ushirohaba, okumihaba]
   sleeves:
     pieces: [sode_L, sode_R]
-    measurements: [yuki, height]
+    measurements: [height, yuki, bust]
     dimensions: [yuki, sodehaba, sodetake, sodetsuke, sodeguchi]
   collar:
     pieces: [eri, tomoeri]
-    measurements: [height, bust]
+    measurements: [height, bust, yuki]
     # the collar lies over the neck end of the lines that start at the centre back
     dimensions: [erihaba, erikata_aki, kurikoshi, kitake, katahaba, yuki, dakihaba]
 
@@ -65,6 +65,18 @@ library:
     max_surface_distance: 0.15       # cm, mean
     dimensions: [kitake, yuki, sodetake, maehaba, ushirohaba]
     max_dimension_deviation: 0.06    # relative
+
+# fit_body: blend weights per part minimising the weighted L1 of the relative
+# dimension residuals (lambda per dimension), pulled toward a regression of the
+# library on the parts' measurements (prior_weight: mean squared vertex motion,
+# cm^2), then the smoothest correction that meets every dimension exactly
+fit:
+  lambda: {kitake: 1.0, maehaba: 1.0, ushirohaba: 0.5, okumihaba: 0.5, dakihaba: 0.5, yuki: 0.5,
+           katahaba: 0.5, sodehaba: 0.5, sodetake: 0.5, sodetsuke: 0.5, sodeguchi: 0.5,
+           miyatsuguchi: 0.5, erihaba: 0.5, erikata_aki: 0.5}
+  bounds: [-1.0, 2.0]
+  prior_weight: 1.0
+  extrapolation_limit: 0.05   # relative: a body up to 5 % outside the scanned range is fitted and flagged
 
 # Bodies to fit (issue: fitting). Measurements of the wearer, cm.
 bodies:

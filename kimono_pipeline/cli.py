@@ -95,6 +95,12 @@ def main(argv=None) -> int:
     )
     p.add_argument("--out", required=True, help="also gets parts.npz, edge_sets.npz and measure/<id>.json")
 
+    p = sub.add_parser("fit", help="library + body measurements -> kimono.ply, kimono.glb, fit.json (cm)")
+    p.add_argument("--library", default="results/library/library.npz")
+    _body_args(p)
+    p.add_argument("--config", default="config.yaml", help="its parts, fit and sizing settings are used")
+    p.add_argument("--out", required=True)
+
     a = ap.parse_args(argv)
     try:
         return _dispatch(a)
@@ -185,6 +191,19 @@ def _dispatch(a) -> int:
             run_register(a.scan, a.template, registered, out / "register.json", ply=out / "clean.ply")
         fig = run_correspond(registered, a.template, out / "corresponded.ply", out / "correspond.json")
         print(json.dumps({k: fig[k] for k in ("surface_distance_cm", "openings_used")}))
+        return 0
+    if a.cmd == "fit":
+        from pathlib import Path
+
+        from .fit import run as run_fit
+        from .manifest import load_config
+
+        cfg = load_config(a.config)
+        if not Path(a.library).is_file():
+            raise ValueError(f"{a.library}: library not found (build it: snakemake --cores 2)")
+        fig = run_fit(a.library, _body(a), a.out, parts=cfg["parts"], fit=cfg["fit"], sizing=cfg["sizing"])
+        keys = ("rel_error_mean", "rel_error_max", "base_rel_error_mean", "extrapolation", "fit_ms")
+        print(json.dumps({k: fig[k] for k in keys}))
         return 0
     if a.cmd in ("build-parts", "build-edge-sets", "build-library"):
         return _library_stages(a)

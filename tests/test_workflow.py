@@ -39,7 +39,15 @@ def test_main_job_summarises_every_scan_and_sizes_every_body(work):
     n_template = json.loads((work / "raw_scans/template/template.json").read_text())["vertices"]
     for ply in corresponded:  # the template's vertex count and order: header says so
         assert f"element vertex {n_template}\n".encode() in ply.read_bytes()[:300]
-    rules = ("summarize_scan", "size_body", "clean_scan", "register_scan", "correspond_scan", "measure_scan")
+    rules = (
+        "summarize_scan",
+        "size_body",
+        "clean_scan",
+        "register_scan",
+        "correspond_scan",
+        "measure_scan",
+        "fit_body",
+    )
     for rule in rules + ("build_parts", "build_edge_sets", "build_library"):
         assert any((work / "logs" / rule).iterdir())
         assert any((work / "benchmarks/rule_benchmarks" / rule).iterdir())
@@ -123,6 +131,29 @@ def test_library_holds_every_scan_as_offsets_from_the_base(work):
     assert (work / "cli_library/library.npz").read_bytes() == (lib / "library.npz").read_bytes()
 
 
+def test_every_body_is_fitted_to_its_dimensions(work):
+    """Issue 5's dimension figures, on the final joined mesh of every config.yaml body."""
+    import yaml
+
+    bodies = yaml.safe_load((work / "config.yaml").read_text())["bodies"]
+    glbs = []
+    for b in bodies:
+        d = work / "results/fit_body" / b["name"]
+        fig = json.loads((d / "fit.json").read_text())
+        rel = {k: abs(v["rel_error"]) for k, v in fig["dimensions"].items()}
+        assert rel["kitake"] <= 0.002 and rel["maehaba"] <= 0.002, b["name"]
+        assert np.mean(list(rel.values())) <= 0.005 and max(rel.values()) <= 0.015, b["name"]
+        assert all(rel[k] <= abs(v["base_rel_error"]) for k, v in fig["dimensions"].items()), b["name"]
+        assert fig["extrapolation"] is False  # the shipped bodies lie inside the scanned range
+        _, V, F = load_ply(d / "kimono.ply")
+        assert len(V) == 12732 and len(F) == 24955
+        glbs.append(str(d / "kimono.glb"))
+    r = subprocess.run(
+        ["node", "validate_gltf.mjs", *glbs], cwd=ROOT / "tests/js", capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stdout
+
+
 def _dry_run_jobs(work) -> set:
     r = subprocess.run(SNAKEMAKE + ["--cores", "2", "-n"], cwd=work, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-3000:]
@@ -170,9 +201,11 @@ def test_adding_a_scanned_size_reruns_only_its_jobs_and_the_library(work, extra_
     expected = {
         (r, new) for r in ("summarize_scan", "clean_scan", "register_scan", "correspond_scan", "measure_scan")
     }
-    # the library and the scan table are built from every scan; the parts, the
-    # edge sets, the other scans and the bodies' sizing do not change
+    # the library and the scan table are built from every scan, and every body is
+    # fitted again on the new library; the parts, the edge sets, the other scans and
+    # the bodies' sizing do not change
     expected |= {("build_library", ""), ("summarize_scans", ""), ("all", "")}
+    expected |= {("fit_body", f"body={b}") for b in ("petite", "S", "M_standard", "L", "LL", "tall")}
     assert _dry_run_jobs(work) == expected
 
 
@@ -193,6 +226,7 @@ def test_rejected_scan_stops_the_library_and_keeps_the_last_one(work, extra_scan
 
 def test_regenerating_on_one_core_is_byte_identical(work):
     outputs = ["results/library", "results/build_parts", "results/build_edge_sets", "results/measure_scan"]
+    outputs += [f"results/fit_body/{b}" for b in ("petite", "S", "M_standard", "L", "LL", "tall")]
     outputs += ["results/correspond_scan", "results/register_scan", "results/clean_scan"]
 
     def snapshot():

@@ -85,6 +85,17 @@ properties:
         additionalProperties: false
     required: [accept]
     additionalProperties: false
+  fit:
+    type: object
+    properties:
+      lambda:
+        type: object
+        additionalProperties: {type: number, minimum: 0}
+      bounds: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+      prior_weight: {type: number, minimum: 0}
+      extrapolation_limit: {type: number, minimum: 0, maximum: 1}
+    required: [lambda, bounds, prior_weight, extrapolation_limit]
+    additionalProperties: false
   bodies:
     type: array
     minItems: 1
@@ -100,5 +111,5 @@ properties:
         neck: {type: number}
       required: [name, height, bust, waist, hip]
       additionalProperties: false
-required: [manifest, template, base_scan, sizing, clean, register, correspond, parts, library, bodies]
+required: [manifest, template, base_scan, sizing, clean, register, correspond, parts, library, fit, bodies]
 additionalProperties: false

@@ -1,0 +1,152 @@
+"""Fitting against ground truth: dimensions, leave-one-scan-out and fresh bodies.
+
+Run after the main job (it reads results/): .venv/bin/python benchmarks/fit_report.py
+
+1. Every body of config.yaml, fitted on results/library/library.npz: the
+   dimensions measured on the final mesh against the sizing (kitake, maehaba,
+   mean, max) and the base mesh's errors beside them.
+2. Leave-one-out: for every target scan, the library is rebuilt from the other
+   corresponded scans (library.build_library), that scan's manifest body is
+   fitted and compared with its truth/correspondence.npy.
+3. Bodies no scan has: the generator's garment for each (the virtual tailor,
+   kimono_pipeline.synth.kimono_for) is the truth.
+
+Vertex errors in mm after the best rigid motion (Kabsch), and raw. Targets
+(issue 5): kitake and maehaba within 0.2 %, mean within 0.5 %, max within 1.5 %;
+vertex error mean <= 4 mm and p95 <= 10 mm. Ablations: the prior alone, the
+weights without the final dimension correction, and the published L1 fit
+without prior (weights in [0, 1]).
+"""
+
+import argparse
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from kimono_pipeline import fit as fm
+from kimono_pipeline import library
+from kimono_pipeline.edge_sets import load_edge_sets
+from kimono_pipeline.io import load_template
+from kimono_pipeline.manifest import load_manifest
+
+FRESH = [
+    {"height": 156.0, "bust": 82.0, "waist": 63.0, "hip": 90.0, "yuki": 64.0},
+    {"height": 163.0, "bust": 87.0, "waist": 68.0, "hip": 94.0, "yuki": 67.0},
+    {"height": 150.0, "bust": 84.0, "waist": 66.0, "hip": 92.0, "yuki": 62.0},
+]
+
+
+def kabsch_errors(X: np.ndarray, Y: np.ndarray):
+    """(Kabsch mean, Kabsch p95, raw mean) of |X - Y| in mm, X and Y in cm."""
+    mx, my = X.mean(0), Y.mean(0)
+    U, _, Vt = np.linalg.svd((X - mx).T @ (Y - my))
+    R = U @ np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))]) @ Vt
+    e = 10 * np.linalg.norm((X - mx) @ R + my - Y, axis=1)
+    return e.mean(), np.percentile(e, 95), 10 * np.linalg.norm(X - Y, axis=1).mean()
+
+
+def variants(base: fm.FitSettings) -> dict:
+    return {
+        "ours": base,
+        "no correction": dataclasses.replace(base, dimension_correction=False),
+        "published L1": dataclasses.replace(
+            base, prior_weight=0.0, bounds=(0.0, 1.0), dimension_correction=False
+        ),
+    }
+
+
+def shape_rows(lib: dict, pm: dict, settings: fm.FitSettings, sizing: dict, body: dict, truth: np.ndarray):
+    out = {}
+    for name, s in variants(settings).items():
+        f = fm.Fitter(lib, pm, s, sizing=sizing)
+        res, target = fm.fit_body(f, body)
+        if name == "ours":
+            p = np.array([float(body[k]) for k in f.body_fields])
+            out["prior alone"] = kabsch_errors(f.shape(f.prior_weights(p)), truth)
+            out["extrapolation"] = bool(res["extrapolation"])
+        out[name] = kabsch_errors(res["V"], truth)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default="config.yaml")
+    ap.add_argument("--results", default="results")
+    a = ap.parse_args()
+    cfg = yaml.safe_load(Path(a.config).read_text())
+    res_dir = Path(a.results)
+    lib = fm.load_library(res_dir / "library/library.npz")
+    pm = {p: cfg["parts"][p]["measurements"] for p in cfg["parts"]}
+    settings = fm.settings_from_config(cfg["fit"])
+    sizing = {"bolt_width": cfg["sizing"]["bolt_width"], "formulas": cfg["sizing"].get("formulas", {})}
+
+    print("== config bodies: dimensions on the final mesh (relative error, %)")
+    fitter = fm.Fitter(lib, pm, settings, sizing=sizing)
+    base = dict(zip(fitter.dim_names, lib["dimensions"][0], strict=True))
+    worst = 0.0
+    for b in cfg["bodies"]:
+        body = {k: v for k, v in b.items() if k != "name"}
+        res, target = fm.fit_body(fitter, body)
+        t = fm.fit_table(target, res["dimensions"], base)
+        rel = np.array([abs(v["rel_error"]) for v in t.values()])
+        brel = np.array([abs(v["base_rel_error"]) for v in t.values()])
+        worse = [d for d, v in t.items() if abs(v["rel_error"]) > abs(v["base_rel_error"])]
+        worst = max(worst, rel.max())
+        kit, mae = (100 * abs(t[d]["rel_error"]) for d in ("kitake", "maehaba"))
+        print(
+            f"{b['name']:11s} kitake {kit:.4f}  maehaba {mae:.4f}  mean {100 * rel.mean():.4f}"
+            f"  max {100 * rel.max():.4f}   base mesh: mean {100 * brel.mean():.2f} max {100 * brel.max():.2f}"
+            f"   worse than base: {worse}   extrapolation {bool(res['extrapolation'])}"
+        )
+    print(f"dims_max_pct: {100 * worst:.4f}")
+
+    print("== shape against truth (mm: Kabsch mean / p95, raw mean)")
+    t = load_template(cfg["template"])
+    parts = library.load_parts(res_dir / "build_parts/parts.npz")
+    sets = load_edge_sets(res_dir / "build_edge_sets/edge_sets.npz")
+    rows = load_manifest(cfg["manifest"])
+    raw = Path(cfg["manifest"]).parent
+    V = {
+        r["id"]: library.load_corresponded(res_dir / f"correspond_scan/{r['id']}.ply", t["F"], scan=r["id"])
+        for r in rows
+    }
+    table = {}
+    for r in rows:
+        if r["id"] == cfg["base_scan"]:
+            continue
+        others = [q for q in rows if q["id"] not in (r["id"], cfg["base_scan"])]
+        sub = library.build_library(
+            V[cfg["base_scan"]], [(q["id"], V[q["id"]]) for q in others], t, parts, sets
+        )
+        sub["body_fields"] = np.array(library.BODY_FIELDS)
+        order = [cfg["base_scan"]] + [q["id"] for q in others]
+        by_id = {q["id"]: q for q in rows}
+        sub["body_measurements"] = np.array([[by_id[s][k] for k in library.BODY_FIELDS] for s in order])
+        body = {k: r[k] for k in library.BODY_FIELDS}
+        truth = np.load(raw / r["id"] / "truth/correspondence.npy")
+        table[f"LOO {r['id']}"] = shape_rows(sub, pm, settings, sizing, body, truth)
+    from kimono_pipeline.synth import kimono_for, template_spec
+
+    spec = template_spec()
+    for b in FRESH:
+        name = "fresh " + "/".join(f"{b[k]:g}" for k in library.BODY_FIELDS)
+        table[name] = shape_rows(lib, pm, settings, sizing, b, kimono_for(b, spec).V)
+    names = ["ours", "prior alone", "no correction", "published L1"]
+    print(f"{'body':28s}" + "".join(f"{n:>24s}" for n in names) + "  extrapolated")
+    for k, row in table.items():
+        print(
+            f"{k:28s}" + "".join(f"{row[n][0]:9.2f} /{row[n][1]:6.2f} ({row[n][2]:5.2f})" for n in names),
+            row["extrapolation"],
+        )
+    for group in ("LOO", "fresh"):
+        rs = [row for k, row in table.items() if k.startswith(group)]
+        for n in names:
+            m = np.mean([row[n][0] for row in rs])
+            p95 = np.mean([row[n][1] for row in rs])
+            print(f"{group.lower()}_{n.replace(' ', '_')}_mean_mm: {m:.2f}  p95_mm: {p95:.2f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,535 @@
+"""Fit a body: tailoring dimensions -> blend weights per part -> one kimono.
+
+The method (method.md, step 2): per part ``k`` blend weights ``W_k`` (one per
+target) minimise the weighted L1 of the relative dimension residuals,
+``sum_i lambda_i |d_i(W) - d*_i| / d*_i``, where ``d*`` are the tailoring
+dimensions of the body (:mod:`kimono_pipeline.sizing`) and ``d(W)`` the same
+dimensions measured along the edge sets of the blended mesh.
+
+What we add, from the measured fit spike (research/fit_spike.md):
+
+- **Prior.** The dimensions leave the shape between the measured edges free;
+  weights are pulled toward a linear regression of the library's shapes on the
+  body measurements that drive each part (``config.yaml parts.<k>.measurements``),
+  with a metric that counts vertex motion (``Q``), not weight change.
+- **Join.** Parts share their seam vertices; each vertex takes a smooth blend
+  of the part weights (a screened-Poisson partition of unity on the mesh graph,
+  the skirt linked to the body it hangs under), and all part weights are solved
+  together on that blended mesh. Seams therefore coincide and the dimensions
+  are met on the joined garment, not on loose parts.
+- **Solver.** IRLS on the L1 terms, Gauss-Newton on the linearised lengths with
+  the analytic Jacobian, projected onto the bounds; everything that does not
+  depend on the body is precomputed once (:class:`Fitter`).
+
+Lengths in cm.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .measure import EDGE_SET_SCALE
+
+
+class FitError(ValueError):
+    """A body the library cannot fit (names the measurement and the range)."""
+
+
+@dataclass(frozen=True)
+class FitSettings:
+    """Options of :class:`Fitter` (config.yaml ``fit:``)."""
+
+    #: Weight lambda per dimension (relative residuals); dimensions not named get ``default_lambda``.
+    lambdas: tuple = ()
+    default_lambda: float = 0.5
+    #: Bounds of every blend weight.
+    bounds: tuple = (-1.0, 2.0)
+    #: Weight of the shape-metric prior (mean squared vertex motion, cm^2).
+    prior_weight: float = 1.0
+    #: Ridge of the regression prior (in standardised measurement units).
+    ridge: float = 1e-3
+    iterations: int = 40
+    #: Stop when an iteration lowers the objective by less than this fraction.
+    tolerance: float = 1e-4
+    #: IRLS smoothing of |r| (relative residual).
+    l1_epsilon: float = 1e-6
+    #: Largest change of any weight in one iteration.
+    max_step: float = 0.5
+    #: Screening of the part blend: larger is a narrower band at the seams.
+    blend_screening: float = 0.05
+    #: Skirt vertices within this distance (cm) of the upper body are linked to it.
+    link_distance: float = 3.0
+    #: Smoothness of the final dimension correction: ``K = L^T L + eps I`` on the mesh graph.
+    correction_epsilon: float = 1e-3
+    correction_iterations: int = 3
+    #: False: stop after the weights (an ablation; the dimensions are then those of the blend).
+    dimension_correction: bool = True
+    #: How far (relative to the library's range) a measurement may lie outside it
+    #: and still be fitted, flagged as extrapolation; further out it is refused.
+    extrapolation_limit: float = 0.05
+
+
+def part_blend(V, F, face_part, n_parts, *, screening, links=None) -> np.ndarray:
+    """(n, K) float: smooth partition of unity of the parts over the vertices.
+
+    Each vertex's membership is the share of its faces in each part; the blend
+    solves ``(L + s I) m = s * membership`` on the mesh graph (plus ``links``,
+    (l, 2) int extra edges), so rows sum to one and change smoothly across seams.
+    """
+    n = len(V)
+    F = np.asarray(F, dtype=np.int64)
+    member = np.zeros((n, n_parts))
+    for c in range(3):
+        np.add.at(member, (F[:, c], face_part), 1.0)
+    member /= member.sum(axis=1, keepdims=True)
+    E = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    if links is not None and len(links):
+        E = np.concatenate([E, np.asarray(links, dtype=np.int64)])
+    A = sp.coo_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(n, n)).tocsr()
+    A = ((A + A.T) > 0).astype(np.float64)
+    L = sp.diags(np.asarray(A.sum(axis=1)).ravel()) - A
+    m = spla.splu((L + screening * sp.eye(n)).tocsc()).solve(screening * member)
+    return m / m.sum(axis=1, keepdims=True)
+
+
+def skirt_links(V, face_part, F, skirt_part: int, upper_parts, distance: float) -> np.ndarray:
+    """(l, 2) int: each skirt vertex within ``distance`` of the upper body, with its nearest upper vertex."""
+    from scipy.spatial import cKDTree  # noqa: PLC0415
+
+    skirt = np.unique(F[face_part == skirt_part])
+    upper = np.unique(F[np.isin(face_part, upper_parts)])
+    d, j = cKDTree(V[upper]).query(V[skirt], distance_upper_bound=distance)
+    ok = np.isfinite(d)
+    return np.column_stack([skirt[ok], upper[j[ok]]])
+
+
+class Fitter:
+    """Precompute-once fitter for one library.
+
+    Parameters
+    ----------
+    library : dict
+        The arrays of library.npz (:func:`load_library`).
+    part_measurements : dict
+        Part name -> the body measurements that drive it (config.yaml ``parts``).
+    settings : FitSettings
+    sizing : dict, optional
+        ``bolt_width`` and ``formulas`` for :func:`kimono_pipeline.sizing.tailoring_dimensions`.
+    """
+
+    def __init__(
+        self,
+        library: dict,
+        part_measurements: dict,
+        settings: FitSettings | None = None,
+        sizing: dict | None = None,
+    ):
+        s = self.settings = settings or FitSettings()
+        self.sizing = dict(sizing or {})
+        lib = self.library = library
+        self.base = np.asarray(lib["base_V"], dtype=np.float64)
+        self.D = np.asarray(lib["target_offsets"], dtype=np.float64)  # (T, n, 3)
+        self.F = lib["F"]
+        self.part_names = [str(p) for p in lib["part_names"]]
+        self.target_names = [str(t) for t in lib["target_names"]]
+        T, K = len(self.D), len(self.part_names)
+        if T == 0:
+            raise FitError("library.npz: field 'target_names': the library has no target to blend")
+        self.T, self.K = T, K
+        fp = lib["face_part"]
+        # the skirt shares no vertex with the body it hangs under: link it to the
+        # parts cut from the same pieces, so that both move together at the fold
+        piece = np.asarray(lib["piece"])
+        skirt = int(fp[np.flatnonzero((self.F == np.argmin(self.base[:, 1])).any(axis=1))[0]])
+        seamed = {k for key in lib if key.startswith("seam__") for k in key.split("__")[1:]}
+        links = None
+        if self.part_names[skirt] not in seamed:
+            same = [k for k in range(K) if k != skirt and np.isin(piece[fp == k], piece[fp == skirt]).any()]
+            links = skirt_links(self.base, fp, self.F, skirt, same, s.link_distance)
+        self.links = np.zeros((0, 2), dtype=np.int64) if links is None else links
+        self.M = part_blend(self.base, self.F, fp, K, screening=s.blend_screening, links=links)  # (n, K)
+
+        # dimensions: every 3D edge set of the library
+        self.dim_names = [str(d) for d in lib["dimension_names"]]
+        edges, rows, scale = [], [], []
+        for i, d in enumerate(self.dim_names):
+            e = lib[f"edges__{d}"]
+            edges.append(e)
+            rows.append(np.full(len(e), i))
+            scale.append(np.full(len(e), EDGE_SET_SCALE.get(d, 1.0)))
+        E = np.concatenate(edges)
+        self.S = sp.csr_matrix((np.concatenate(scale), (np.concatenate(rows), np.arange(len(E)))))
+        a, b = E[:, 0], E[:, 1]
+        self.x0 = self.base[a] - self.base[b]  # (e, 3)
+        # G[e, k*T + t] = M[a,k] D_t[a] - M[b,k] D_t[b]: edge vectors are linear in W
+        Ga = self.M[a][:, :, None, None] * self.D[:, a].transpose(1, 0, 2)[:, None]  # (e, K, T, 3)
+        Gb = self.M[b][:, :, None, None] * self.D[:, b].transpose(1, 0, 2)[:, None]
+        self.G = np.ascontiguousarray((Ga - Gb).reshape(len(E), K * T, 3).transpose(0, 2, 1))  # (e, 3, KT)
+        lam = dict(s.lambdas)
+        unknown = sorted(set(lam) - set(self.dim_names))
+        if unknown:
+            raise FitError(f"fit.lambda: {unknown} are not dimensions of the library ({self.dim_names})")
+        self.lam = np.array([lam.get(d, s.default_lambda) for d in self.dim_names])
+
+        # shape metric: mean squared vertex motion of a weight change
+        B = (self.M[:, :, None, None] * self.D.transpose(1, 0, 2)[:, None]).reshape(len(self.base), K * T, 3)
+        Q = np.einsum("vic,vjc->ij", B, B) / len(self.base)
+        self.Q = Q + 1e-3 * np.mean(np.diag(Q)) * np.eye(K * T)
+
+        # how the library measures: the corresponded scans' dimensions against
+        # the sizing of their manifest bodies (the scanner closes slit ends, so
+        # some lines come out short in every scan alike). The weights are fitted in
+        # that measure; the final correction then meets the true dimensions.
+        fields = [str(f) for f in lib["body_fields"]]
+        sized = np.array(
+            [
+                [self.tailoring(dict(zip(fields, row, strict=True)))[d] for d in self.dim_names]
+                for row in np.asarray(lib["body_measurements"], dtype=np.float64)
+            ]
+        )
+        self.measure_bias = (np.asarray(lib["dimensions"]) / sized).mean(axis=0)  # (d,)
+        self._init_correction(E)
+
+        # regression prior per part on its driving measurements
+        P = np.asarray(lib["body_measurements"], dtype=np.float64)  # (T + 1, 5), base first
+        self.body_fields = fields
+        self.body_range = (P.min(axis=0), P.max(axis=0))
+        self._prior = []
+        for name in self.part_names:
+            use = [fields.index(m) for m in part_measurements[name]]
+            mu, sd = P[:, use].mean(axis=0), P[:, use].std(axis=0)
+            sd = np.where(sd > 0, sd, 1.0)
+            X = np.column_stack([np.ones(len(P)), (P[:, use] - mu) / sd])
+            H = np.linalg.solve(X.T @ X + s.ridge * np.diag([0.0] + [1.0] * len(use)), X.T)  # (c, T + 1)
+            self._prior.append((use, mu, sd, H))
+
+    def tailoring(self, body: dict) -> dict:
+        """Tailoring dimensions (cm) of ``body`` with this fitter's sizing options."""
+        from .sizing import tailoring_dimensions  # noqa: PLC0415
+
+        keys = ("height", "bust", "waist", "hip", "yuki", "neck")
+        return tailoring_dimensions(
+            **{k: float(body[k]) for k in keys if body.get(k) is not None}, **self.sizing
+        )
+
+    def _init_correction(self, E: np.ndarray) -> None:
+        """Green's functions of ``K = L^T L + eps I`` at the edge-set vertices."""
+        n = len(self.base)
+        F = np.asarray(self.F, dtype=np.int64)
+        he = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+        A = sp.coo_matrix((np.ones(len(he)), (he[:, 0], he[:, 1])), shape=(n, n)).tocsr()
+        A = ((A + A.T) > 0).astype(np.float64)
+        L = sp.diags(np.asarray(A.sum(axis=1)).ravel()) - A
+        K = (L.T @ L + self.settings.correction_epsilon * sp.eye(n)).tocsc()
+        self.U = np.unique(E)  # edge-set vertices
+        rhs = np.zeros((n, len(self.U)))
+        rhs[self.U, np.arange(len(self.U))] = 1.0
+        self.Z = spla.splu(K).solve(rhs)  # (n, u): response of every vertex to a push at U
+        self.ZUU = self.Z[self.U]
+        self.slot = np.searchsorted(self.U, E)  # (e, 2) edge ends as columns of Z
+        e = np.arange(len(E))
+        self.Pab = sp.csr_matrix(
+            (
+                np.r_[np.ones(len(E)), -np.ones(len(E))],
+                (np.r_[e, e], np.r_[self.slot[:, 0], self.slot[:, 1]]),
+            ),
+            shape=(len(E), len(self.U)),
+        )
+
+    def correct(self, X: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """The smoothest change of ``X`` ((n, 3) cm) that gives every edge set its ``target`` length.
+
+        Gauss-Newton on the lengths; each step is ``dX = K^-1 J^T mu`` with
+        ``J K^-1 J^T mu = -r`` (the minimum of ``dX^T K dX`` that meets them).
+        The lengths depend on the edge-set vertices only, so the steps are taken
+        there and spread to the whole mesh once, at the end.
+        """
+        XU = X[self.U].copy()
+        push = np.zeros((len(self.U), 3))
+        a, b = self.slot[:, 0], self.slot[:, 1]
+        for _ in range(self.settings.correction_iterations):
+            x = XU[a] - XU[b]
+            length = np.linalg.norm(x, axis=1)
+            u = x / length[:, None]
+            r = self.S @ length - target
+            # J_c = S diag(u_c) (P_a - P_b): the Jacobian of the lengths, per coordinate
+            J = [(self.S @ sp.diags(u[:, c]) @ self.Pab).toarray() for c in range(3)]
+            M = sum(Jc @ self.ZUU @ Jc.T for Jc in J)
+            # 裄 = 肩幅 + 袖幅 on the same edges: the rows are dependent but consistent
+            mu = np.linalg.solve(M + 1e-9 * np.trace(M) / len(M) * np.eye(len(M)), -r)
+            Y = np.column_stack([Jc.T @ mu for Jc in J])  # (u, 3)
+            XU += self.ZUU @ Y
+            push += Y
+        return X + self.Z @ push
+
+    # ------------------------------------------------------------------ pieces
+    def prior_weights(self, body: np.ndarray) -> np.ndarray:
+        """(K, T) regression weights of the targets for ``body`` ((5,) in ``body_fields`` order)."""
+        W0 = np.empty((self.K, self.T))
+        for k, (use, mu, sd, H) in enumerate(self._prior):
+            h = np.concatenate([[1.0], (body[use] - mu) / sd]) @ H  # weights of all shapes, base first
+            W0[k] = h[1:]
+        return W0
+
+    def measure(self, W: np.ndarray):
+        """Dimensions (d,) of the blended mesh for weights ``W`` (K, T), and the Jacobian (d, K*T)."""
+        x = self.x0 + self.G @ W.ravel()
+        length = np.linalg.norm(x, axis=1)
+        u = x / length[:, None]
+        d = self.S @ length
+        J = self.S @ (u[:, None, :] @ self.G)[:, 0]
+        return d, J
+
+    def shape(self, W: np.ndarray) -> np.ndarray:
+        """(n, 3) blended vertices for weights ``W`` (K, T), cm."""
+        w = self.M @ W  # (n, T)
+        return self.base + np.einsum("vt,tvc->vc", w, self.D)
+
+    def check_body(self, body: np.ndarray) -> list:
+        """Measurements outside the library's range: [] inside; raises beyond the limit."""
+        lo, hi = self.body_range
+        out = []
+        for i, f in enumerate(self.body_fields):
+            beyond = max(lo[i] - body[i], body[i] - hi[i], 0.0)
+            if beyond > 0:
+                if beyond > self.settings.extrapolation_limit * hi[i]:
+                    raise FitError(
+                        f"body measurement {f}={body[i]:g} cm is outside the library's scanned range "
+                        f"[{lo[i]:g}, {hi[i]:g}] cm by more than "
+                        f"{100 * self.settings.extrapolation_limit:g} %: add a scan of such a size"
+                    )
+                out.append({"measurement": f, "value": float(body[i]), "range": [float(lo[i]), float(hi[i])]})
+        return out
+
+    # -------------------------------------------------------------------- fit
+    def fit_weights(self, body: np.ndarray, target: np.ndarray):
+        """Weights (K, T) meeting the dimensions ``target`` (d,) for ``body`` (5,).
+
+        Returns the weights, the prior weights and the iterations used.
+        """
+        s = self.settings
+        W0 = self.prior_weights(body)
+        lo, hi = s.bounds
+        W = np.clip(W0, lo, hi)
+        w0 = W0.ravel()
+        A_prior = 2.0 * s.prior_weight * self.Q
+        best, best_objective, used = W, np.inf, 0
+        for used in range(1, s.iterations + 1):  # noqa: B007 (the count is returned)
+            d, J = self.measure(W)
+            r = (d - target) / target
+            dw = W.ravel() - w0
+            objective = float(self.lam @ np.abs(r) + s.prior_weight * dw @ self.Q @ dw)
+            if objective < best_objective:
+                gain = best_objective - objective
+                best, best_objective = W, objective
+                if gain < s.tolerance * objective:
+                    break
+            else:  # IRLS stalled
+                break
+            Jr = J / target[:, None]
+            omega = self.lam / np.sqrt(r * r + s.l1_epsilon**2)  # IRLS weights of the L1 terms
+            A = Jr.T @ (omega[:, None] * Jr) + A_prior
+            g = Jr.T @ (omega * r) + A_prior @ dw
+            step = -np.linalg.solve(A, g)
+            big = np.abs(step).max()
+            if big > s.max_step:
+                step *= s.max_step / big
+            W = np.clip(W.ravel() + step, lo, hi).reshape(W.shape)
+        return best, W0, used
+
+    def fit(self, body: dict, target: dict) -> dict:
+        """Fit one body.
+
+        Parameters
+        ----------
+        body : dict
+            Body measurements (cm) by ``body_fields`` name.
+        target : dict
+            Tailoring dimensions (cm) by name; every fitted dimension must be there.
+
+        Returns
+        -------
+        dict with ``V`` (n, 3) cm, ``weights`` (K, T), ``prior_weights``,
+        ``dimensions`` (measured on ``V``), ``extrapolation`` and ``iterations``.
+        """
+        missing = [f for f in self.body_fields if f not in body]
+        if missing:
+            raise FitError(f"body: measurement(s) {missing} missing; expected {self.body_fields}")
+        p = np.array([float(body[f]) for f in self.body_fields])
+        flagged = self.check_body(p)
+        t = np.array([float(target[d]) for d in self.dim_names])
+        W, W0, iters = self.fit_weights(p, t * self.measure_bias)
+        V = self.shape(W)
+        if self.settings.dimension_correction:
+            V = self.correct(V, t)
+        from .measure import dimensions  # noqa: PLC0415
+
+        achieved = dimensions(V, {d: self.library[f"edges__{d}"] for d in self.dim_names})
+        return {
+            "V": V,
+            "weights": W,
+            "prior_weights": W0,
+            "dimensions": achieved,
+            "extrapolation": flagged,
+            "iterations": iters,
+        }
+
+
+def fit_body(fitter: Fitter, body: dict) -> tuple[dict, dict]:
+    """Sizing then :meth:`Fitter.fit` for one body (cm); returns (result, tailoring dimensions).
+
+    A body without ``yuki`` gets the sizing's 裄 as its measurement.
+    """
+    target = fitter.tailoring(body)
+    return fitter.fit({**body, "yuki": body.get("yuki") or target["yuki"]}, target), target
+
+
+def load_library(path) -> dict:
+    """The arrays of a library.npz, as a dict (cm)."""
+    with np.load(path) as z:
+        return {k: z[k] for k in z.files}
+
+
+def seam_crease(V, F, face_part, V_ref) -> dict:
+    """Dihedral-angle change (degrees) against ``V_ref`` on the edges between two parts and on all edges.
+
+    A join that leaves a crease changes the dihedral angles at the seams more
+    than anywhere else.
+    """
+    F = np.asarray(F, dtype=np.int64)
+    he = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    face = np.tile(np.arange(len(F)), 3)
+    key = np.sort(he, axis=1)
+    order = np.lexsort((key[:, 1], key[:, 0]))
+    k2 = key[order]
+    same = (k2[1:] == k2[:-1]).all(axis=1)
+    f1, f2 = face[order][:-1][same], face[order][1:][same]
+
+    def angles(X):
+        n = np.cross(X[F[:, 1]] - X[F[:, 0]], X[F[:, 2]] - X[F[:, 0]])
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        return np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", n[f1], n[f2]), -1, 1)))
+
+    change = np.abs(angles(V) - angles(V_ref))
+    seam = face_part[f1] != face_part[f2]
+    return {
+        "seam_p95_deg": float(np.percentile(change[seam], 95)),
+        "seam_max_deg": float(change[seam].max()),
+        "all_p95_deg": float(np.percentile(change, 95)),
+        "all_max_deg": float(change.max()),
+    }
+
+
+def seam_gaps(parts_V: list, seams: dict) -> dict:
+    """Largest distance (cm) between where two parts put their shared seam vertices.
+
+    ``parts_V``: per part an (n, 3) array of that part's own vertex positions;
+    ``seams``: ``(a, b)`` -> vertex indices shared by parts ``a`` and ``b``.
+    """
+    return {
+        (a, b): float(np.linalg.norm(parts_V[a][v] - parts_V[b][v], axis=1).max())
+        for (a, b), v in seams.items()
+    }
+
+
+def fit_table(target: dict, achieved: dict, base: dict) -> dict:
+    """The published table's columns per dimension: target, achieved, relative error, base relative error."""
+    out = {}
+    for d in achieved:
+        out[d] = {
+            "target_cm": float(target[d]),
+            "achieved_cm": float(achieved[d]),
+            "rel_error": float((achieved[d] - target[d]) / target[d]),
+            "base_rel_error": float((base[d] - target[d]) / target[d]),
+        }
+    return out
+
+
+def settings_from_config(cfg: dict) -> FitSettings:
+    """FitSettings from config.yaml ``fit:``."""
+    kw = dict(cfg)
+    if "lambda" in kw:
+        kw["lambdas"] = tuple(sorted(kw.pop("lambda").items()))
+    if "bounds" in kw:
+        kw["bounds"] = tuple(kw["bounds"])
+    return FitSettings(**kw)
+
+
+def run(library_npz, body: dict, out_dir, *, parts: dict, fit: dict, sizing: dict | None = None) -> dict:
+    """Stage ``fit_body``: library + body measurements -> kimono.ply, kimono.glb, fit.json (cm; glb in m)."""
+    from pathlib import Path  # noqa: PLC0415
+
+    from .gltf import glb_bytes  # noqa: PLC0415
+    from .io import round_floats, write_bytes, write_json, write_ply  # noqa: PLC0415
+
+    t0 = time.perf_counter()
+    lib = load_library(library_npz)
+    sizing = {k: v for k, v in dict(sizing or {}).items() if k in ("bolt_width", "formulas")}
+    sizing["formulas"] = dict(sizing.get("formulas", {}))
+    keys = ("height", "bust", "waist", "hip", "yuki", "neck")
+    measures = {k: body[k] for k in keys if body.get(k) is not None}
+    fitter = Fitter(
+        lib, {p: parts[p]["measurements"] for p in parts}, settings_from_config(fit), sizing=sizing
+    )
+    t1 = time.perf_counter()
+    res, target = fit_body(fitter, measures)
+    t2 = time.perf_counter()
+    base_dims = dict(zip(fitter.dim_names, lib["dimensions"][0].tolist(), strict=True))
+    names = fitter.part_names
+    seams = {
+        (names.index(k.split("__")[1]), names.index(k.split("__")[2])): lib[k]
+        for k in lib
+        if k.startswith("seam__")
+    }
+    # the mesh as written (float32 PLY, rounded): its seams are what a user gets
+    V_out = np.round(res["V"], 5).astype(np.float32).astype(np.float64)
+    table = fit_table(target, res["dimensions"], base_dims)
+    rel = np.array([abs(v["rel_error"]) for v in table.values()])
+    base_rel = np.array([abs(v["base_rel_error"]) for v in table.values()])
+    fig = {
+        "unit": "cm",
+        "body": body,
+        "extrapolation": bool(res["extrapolation"]),
+        "extrapolated_measurements": res["extrapolation"],
+        "dimensions": table,
+        "rel_error_mean": float(rel.mean()),
+        "rel_error_max": float(rel.max()),
+        "base_rel_error_mean": float(base_rel.mean()),
+        "base_rel_error_max": float(base_rel.max()),
+        "weights": {
+            p: dict(zip(fitter.target_names, res["weights"][k].tolist(), strict=True))
+            for k, p in enumerate(fitter.part_names)
+        },
+        "prior_weights": {
+            p: dict(zip(fitter.target_names, res["prior_weights"][k].tolist(), strict=True))
+            for k, p in enumerate(fitter.part_names)
+        },
+        "iterations": res["iterations"],
+        # the joined mesh has one vertex per seam point (the parts share them); this
+        # is how far apart the parts would put them had each kept its own weights
+        "seam_gap_unblended_cm_max": {
+            f"{names[a]}|{names[b]}": g
+            for (a, b), g in seam_gaps(
+                [fitter.base + np.einsum("t,tvc->vc", w, fitter.D) for w in res["weights"]], seams
+            ).items()
+        },
+        "crease": seam_crease(res["V"], lib["F"], lib["face_part"], fitter.base),
+        "fit_ms": 1000 * (t2 - t1),
+        "setup_ms": 1000 * (t1 - t0),
+    }
+    out = Path(out_dir)
+    V = V_out
+    glb = glb_bytes(
+        V, lib["F"], lib["uv_corners"], name="kimono", extras={"unit": "m", "uv_unit": "m of bolt"}
+    )
+    write_ply(out / "kimono.ply", V, lib["F"], comment="fitted kimono: template vertex order; units: cm")
+    write_bytes(out / "kimono.glb", glb)
+    timing = {k: fig.pop(k) for k in ("fit_ms", "setup_ms")}
+    write_json(out / "fit.json", round_floats(fig, 6))
+    fig.update(timing)
+    return fig
