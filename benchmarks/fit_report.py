@@ -97,7 +97,8 @@ def main() -> None:
         kit, mae = (100 * abs(t[d]["rel_error"]) for d in ("kitake", "maehaba"))
         print(
             f"{b['name']:11s} kitake {kit:.4f}  maehaba {mae:.4f}  mean {100 * rel.mean():.4f}"
-            f"  max {100 * rel.max():.4f}   base mesh: mean {100 * brel.mean():.2f} max {100 * brel.max():.2f}"
+            f"  max {100 * rel.max():.4f}   base mesh: mean {100 * brel.mean():.2f}"
+            f" max {100 * brel.max():.2f}"
             f"   worse than base: {worse}   extrapolation {bool(res['extrapolation'])}"
         )
     print(f"dims_max_pct: {100 * worst:.4f}")
