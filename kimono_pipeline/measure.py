@@ -116,6 +116,78 @@ def uv_singular_values(V: np.ndarray, F: np.ndarray, uv: np.ndarray):
     return s, uv_area, 0.5 * area2
 
 
+def _uv_to_3d(V, F, uv):
+    """Per triangle the 2x2 Jacobian of the UV -> surface map (local orthonormal
+    frame), the signed UV area and the 3D area."""
+    P = V[F]
+    e1 = P[:, 1] - P[:, 0]
+    e2 = P[:, 2] - P[:, 0]
+    n = np.cross(e1, e2)
+    area2 = np.linalg.norm(n, axis=1)
+    x = e1 / np.linalg.norm(e1, axis=1, keepdims=True)
+    y = np.cross(n / area2[:, None], x)
+    M3 = np.stack(
+        [
+            np.stack([np.einsum("ij,ij->i", e1, x), np.zeros(len(F))], 1),
+            np.stack([np.einsum("ij,ij->i", e2, x), np.einsum("ij,ij->i", e2, y)], 1),
+        ],
+        2,
+    )
+    d1 = uv[:, 1] - uv[:, 0]
+    d2 = uv[:, 2] - uv[:, 0]
+    uv_area = 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
+    return M3 @ np.linalg.inv(np.stack([d1, d2], 2)), uv_area, 0.5 * area2
+
+
+def grain_stretch(V: np.ndarray, F: np.ndarray, uv: np.ndarray):
+    """Warp/weft stretch and shear of the bolt UV -> 3D map, per triangle.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    uv : (m, 3, 2) float
+        Bolt UV per face corner (same unit as ``V``): u the weft, v the warp.
+
+    Returns
+    -------
+    s_weft, s_warp : (m,) float
+        3D length of one unit of the bolt's weft (u) and warp (v): 1 = the cloth
+        shows at its true size.
+    shear_deg : (m,) float
+        90 degrees minus the angle between the weft and the warp on the surface.
+    uv_area, area : (m,) float
+        Signed UV area (<= 0: flipped) and 3D area.
+    """
+    J, uv_area, area = _uv_to_3d(np.asarray(V, float), np.asarray(F), np.asarray(uv, float))
+    cu, cv = J[:, :, 0], J[:, :, 1]
+    su, sv = np.linalg.norm(cu, axis=1), np.linalg.norm(cv, axis=1)
+    cos = np.einsum("ij,ij->i", cu, cv) / (su * sv)
+    shear = 90.0 - np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    return su, sv, shear, uv_area, area
+
+
+def _area_percentile(x, area, q):
+    order = np.argsort(x)
+    cum = np.cumsum(area[order]) / area.sum()
+    return float(x[order][min(np.searchsorted(cum, q / 100.0), len(x) - 1)])
+
+
+def grain_report(V, F, uv) -> dict:
+    """Area-weighted figures of :func:`grain_stretch`: p95 and max of |s - 1| over
+    warp and weft, p95 of |shear| (degrees), flipped triangles."""
+    su, sv, shear, uv_area, area = grain_stretch(V, F, uv)
+    dev = np.maximum(np.abs(su - 1.0), np.abs(sv - 1.0))
+    return {
+        "stretch_dev_p95": _area_percentile(dev, area, 95),
+        "stretch_dev_max": float(dev.max()),
+        "weft_stretch_mean": float((su * area).sum() / area.sum()),
+        "warp_stretch_mean": float((sv * area).sum() / area.sum()),
+        "shear_deg_p95": _area_percentile(np.abs(shear), area, 95),
+        "flipped": int((uv_area <= 0).sum()),
+    }
+
+
 def stretch_report(V, F, uv, lo=0.9, hi=1.1) -> dict:
     """Area fraction with both singular values in [lo, hi], flips, percentiles."""
     s, uv_area, area = uv_singular_values(V, F, uv)

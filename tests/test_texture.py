@@ -1,0 +1,104 @@
+"""Bolt textures at physical scale and the warp/weft metrics of a UV map.
+
+Truths: the patterns' own geometry (repeats, lattice points) and analytic UV
+maps of a flat sheet with known stretch and shear.
+"""
+
+import struct
+import zlib
+
+import numpy as np
+import pytest
+
+from kimono_pipeline import texture as tx
+from kimono_pipeline.measure import grain_report, grain_stretch
+
+
+def _color(u, v, pattern):
+    return tx.bolt_color(np.array([[u, v]], dtype=float), pattern)[0]
+
+
+@pytest.mark.parametrize("pattern", tx.PATTERNS)
+def test_every_pattern_repeats_at_its_physical_size(pattern):
+    rng = np.random.default_rng(5)
+    uv = rng.uniform(0, 37.88, (4000, 2))
+    period = {
+        "check": [(2 * tx.CHECK_CM, 0), (0, 2 * tx.CHECK_CM)],
+        "yagasuri": [(12.0, 0), (0, 8.0)],
+        "asanoha": [(tx.ASANOHA_CM, 0), (tx.ASANOHA_CM / 2, tx.ASANOHA_CM * np.sqrt(3) / 2)],
+        "seigaiha": [(2 * tx.SEIGAIHA_CM, 0), (tx.SEIGAIHA_CM, tx.SEIGAIHA_CM / 2)],
+    }[pattern]
+    c = tx.bolt_color(uv, pattern)
+    for d in period:
+        shifted = tx.bolt_color(uv + np.array(d), pattern)
+        assert np.mean(np.all(np.isclose(shifted, c), axis=1)) > 0.995, (pattern, d)  # float edges aside
+    # and not at half of it: a pattern at the wrong scale fails here
+    half = tx.bolt_color(uv + np.array(period[0]) / 2, pattern)
+    assert np.mean(np.all(np.isclose(half, c), axis=1)) < 0.9
+
+
+def test_asanoha_lines_meet_at_corners_and_centres():
+    a = tx.ASANOHA_CM
+    h = a * np.sqrt(3) / 2
+    line, ground = _color(0.0, 0.0, "asanoha"), _color(a / 2 + 0.4, h / 6, "asanoha")
+    assert not np.allclose(line, ground)
+    assert np.allclose(_color(a / 2, h / 3, "asanoha"), line)  # a triangle's centre
+    assert np.allclose(_color(a, 0.0, "asanoha"), line)  # a lattice corner
+    assert np.allclose(_color(a / 4, h / 2, "asanoha"), line)  # on a triangle edge
+
+
+def test_check_squares_are_their_size_in_the_image():
+    px = 10
+    im = tx.bolt_image("check", width_cm=20.0, length_cm=8.0, px_per_cm=px)
+    assert im.shape == (80, 200, 3)
+    row = im[-1, :, 0].astype(int)  # v = 0 is the bottom row of the image
+    edges = np.flatnonzero(np.diff(row) != 0) + 1
+    assert np.all(np.diff(edges) == tx.CHECK_CM * px)
+
+
+def test_png_is_valid_and_carries_the_scale():
+    im = tx.bolt_image("seigaiha", width_cm=6.0, length_cm=3.0, px_per_cm=20)
+    data = tx.png_bytes(im, px_per_cm=20)
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    pos, chunks = 8, {}
+    while pos < len(data):
+        (n,) = struct.unpack(">I", data[pos : pos + 4])
+        kind, body = data[pos + 4 : pos + 8], data[pos + 8 : pos + 8 + n]
+        (crc,) = struct.unpack(">I", data[pos + 8 + n : pos + 12 + n])
+        assert crc == zlib.crc32(kind + body) & 0xFFFFFFFF, kind
+        chunks[kind] = body
+        pos += 12 + n
+    w, h = struct.unpack(">II", chunks[b"IHDR"][:8])
+    assert (w, h) == (120, 60)
+    assert struct.unpack(">IIB", chunks[b"pHYs"]) == (2000, 2000, 1)  # 20 px/cm = 2000 px/m
+    raw = np.frombuffer(zlib.decompress(chunks[b"IDAT"]), np.uint8).reshape(h, 1 + 3 * w)
+    assert (raw[:, 0] == 0).all() and np.array_equal(raw[:, 1:].reshape(h, w, 3), im)
+
+
+def _sheet(n=12):
+    u, v = np.meshgrid(np.arange(n, dtype=float), np.arange(n, dtype=float))
+    UV = np.column_stack([u.ravel(), v.ravel()])
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
+    F = np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    return UV, F
+
+
+def test_grain_stretch_of_known_maps():
+    UV, F = _sheet()
+    uv = UV[F]
+    V = np.column_stack([1.1 * UV[:, 0], 0.9 * UV[:, 1], np.zeros(len(UV))])
+    su, sv, shear, uv_area, _ = grain_stretch(V, F, uv)
+    assert np.allclose(su, 1.1) and np.allclose(sv, 0.9) and np.allclose(shear, 0.0, atol=1e-9)
+    theta = np.radians(7.0)
+    V = np.column_stack([UV[:, 0] + np.tan(theta) * UV[:, 1], UV[:, 1], np.zeros(len(UV))])
+    su, sv, shear, _, _ = grain_stretch(V, F, uv)
+    assert np.allclose(shear, 7.0) and np.allclose(su, 1.0)
+    # rolled onto a cylinder the sheet keeps its lengths (developable)
+    r = 5.0
+    V = np.column_stack([r * np.sin(UV[:, 0] / r), UV[:, 1], r * np.cos(UV[:, 0] / r)])
+    rep = grain_report(V, F, uv)
+    assert rep["stretch_dev_p95"] < 2e-3 and rep["shear_deg_p95"] < 0.1 and rep["flipped"] == 0
+    mirrored = uv.copy()
+    mirrored[..., 0] *= -1
+    assert grain_report(V, F, mirrored)["flipped"] == len(F)
