@@ -19,3 +19,5 @@ rule all:
         "results/library/library.npz",
         expand("results/size_body/{body}.json", body=BODY_NAMES),
         expand("results/fit_body/{body}/fit.json", body=BODY_NAMES),
+        expand("results/correct_texture/{body}/metrics.json", body=BODY_NAMES),
+        expand("results/render_texture/{body}", body=BODY_NAMES),

@@ -78,6 +78,16 @@ fit:
   prior_weight: 1.0
   extrapolation_limit: 0.05   # relative: a body up to 5 % outside the scanned range is fitted and flagged
 
+# correct_texture: the bolt UV of every fitted body (global: one least-squares solve
+# of the published energies; local: the published propagation); the other method
+# is run beside it for metrics.json. render_texture: headless images of both.
+texture:
+  method: global
+  pattern: asanoha          # check | yagasuri | asanoha | seigaiha
+  px_per_cm: 40             # of the PNG repeat (bolt.png)
+  render_px_per_cm: 3
+  render_patterns: [check, asanoha]
+
 # Bodies to fit (issue: fitting). Measurements of the wearer, cm.
 bodies:
   - {name: petite, height: 148, bust: 79, waist: 60, hip: 86, yuki: 61}

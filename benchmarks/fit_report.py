@@ -47,6 +47,17 @@ def kabsch_errors(X: np.ndarray, Y: np.ndarray):
     return e.mean(), np.percentile(e, 95), 10 * np.linalg.norm(X - Y, axis=1).mean()
 
 
+def loo_library(rows, V, base_scan, drop, template, parts, sets) -> dict:
+    """The library rebuilt without scan ``drop``: what build_library makes of the other scans."""
+    others = [q for q in rows if q["id"] not in (drop, base_scan)]
+    sub = library.build_library(V[base_scan], [(q["id"], V[q["id"]]) for q in others], template, parts, sets)
+    by_id = {q["id"]: q for q in rows}
+    sub["body_fields"] = np.array(library.BODY_FIELDS)
+    order = [base_scan] + [q["id"] for q in others]
+    sub["body_measurements"] = np.array([[by_id[s][k] for k in library.BODY_FIELDS] for s in order])
+    return sub
+
+
 def variants(base: fm.FitSettings) -> dict:
     return {
         "ours": base,
@@ -117,14 +128,7 @@ def main() -> None:
     for r in rows:
         if r["id"] == cfg["base_scan"]:
             continue
-        others = [q for q in rows if q["id"] not in (r["id"], cfg["base_scan"])]
-        sub = library.build_library(
-            V[cfg["base_scan"]], [(q["id"], V[q["id"]]) for q in others], t, parts, sets
-        )
-        sub["body_fields"] = np.array(library.BODY_FIELDS)
-        order = [cfg["base_scan"]] + [q["id"] for q in others]
-        by_id = {q["id"]: q for q in rows}
-        sub["body_measurements"] = np.array([[by_id[s][k] for k in library.BODY_FIELDS] for s in order])
+        sub = loo_library(rows, V, cfg["base_scan"], r["id"], t, parts, sets)
         body = {k: r[k] for k in library.BODY_FIELDS}
         truth = np.load(raw / r["id"] / "truth/correspondence.npy")
         table[f"LOO {r['id']}"] = shape_rows(sub, pm, settings, sizing, body, truth)

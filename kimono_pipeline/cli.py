@@ -101,6 +101,26 @@ def main(argv=None) -> int:
     p.add_argument("--config", default="config.yaml", help="its parts, fit and sizing settings are used")
     p.add_argument("--out", required=True)
 
+    p = sub.add_parser(
+        "correct-texture", help="fitted kimono -> corrected bolt UV, OBJ+MTL+PNG, glb, metrics.json (cm)"
+    )
+    p.add_argument("--fitted", required=True, help="kimono.ply of `fit`")
+    p.add_argument("--library", default="results/library/library.npz")
+    _body_args(p)
+    p.add_argument(
+        "--config", default="config.yaml", help="its template, texture and sizing settings are used"
+    )
+    p.add_argument("--out", required=True)
+
+    p = sub.add_parser(
+        "render-texture", help="front/back renders before/after and the parts on the bolt (PNG)"
+    )
+    p.add_argument("--fitted", required=True, help="kimono.ply of `fit`")
+    p.add_argument("--uv", required=True, help="uv_corners.npy of `correct-texture`")
+    p.add_argument("--library", default="results/library/library.npz")
+    p.add_argument("--config", default="config.yaml")
+    p.add_argument("--out", required=True)
+
     a = ap.parse_args(argv)
     try:
         return _dispatch(a)
@@ -204,6 +224,37 @@ def _dispatch(a) -> int:
         fig = run_fit(a.library, _body(a), a.out, parts=cfg["parts"], fit=cfg["fit"], sizing=cfg["sizing"])
         keys = ("rel_error_mean", "rel_error_max", "base_rel_error_mean", "extrapolation", "fit_ms")
         print(json.dumps({k: fig[k] for k in keys}))
+        return 0
+    if a.cmd in ("correct-texture", "render-texture"):
+        from .manifest import load_config
+
+        cfg = load_config(a.config)
+        if a.cmd == "correct-texture":
+            from .texture import run as run_texture
+
+            fig = run_texture(
+                a.fitted,
+                a.library,
+                cfg["template"],
+                _body(a),
+                a.out,
+                texture=cfg["texture"],
+                sizing=cfg["sizing"],
+            )
+            print(json.dumps({k: fig[k] for k in ("before", "global", "local", "ms")}))
+        else:
+            from .render import run as run_render
+
+            tx = cfg["texture"]
+            names = run_render(
+                a.fitted,
+                a.uv,
+                a.library,
+                a.out,
+                px_per_cm=tx["render_px_per_cm"],
+                patterns=tx["render_patterns"],
+            )
+            print(json.dumps(names))
         return 0
     if a.cmd in ("build-parts", "build-edge-sets", "build-library"):
         return _library_stages(a)

@@ -63,6 +63,8 @@ def glb_bytes(
     target_names=None,
     name: str = "kimono",
     extras: dict | None = None,
+    texture_png: bytes | None = None,
+    texture_cm: tuple | None = None,
 ) -> bytes:
     """A .glb of one mesh, optionally with morph targets.
 
@@ -81,6 +83,11 @@ def glb_bytes(
     name : str
     extras : dict, optional
         Written into the asset's ``extras``.
+    texture_png : bytes, optional
+        A PNG of one repeat of the bolt's print, embedded as the base colour
+        texture and tiled (REPEAT); ``TEXCOORD_0`` is then the UV in repeats,
+        ``(u / width, -v / length)`` for ``texture_cm = (width, length)`` (glTF's
+        t runs down the image, the bolt's v up).
     """
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
@@ -132,6 +139,25 @@ def glb_bytes(
         weights=[0.0] * len(targets) if targets else None,
         extras=mesh_extras,
     )
+    material = pygltflib.Material(
+        name="cloth",
+        doubleSided=True,  # single-layer cloth: its inside shows at the openings
+        pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
+            baseColorFactor=[0.8, 0.8, 0.8, 1.0], metallicFactor=0.0, roughnessFactor=0.9
+        ),
+    )
+    images, textures, samplers = [], [], []
+    if texture_png is not None:
+        offset = sum(len(c) for c in chunks)
+        chunks.append(texture_png + b"\0" * (-len(texture_png) % 4))
+        views.append(pygltflib.BufferView(buffer=0, byteOffset=offset, byteLength=len(texture_png)))
+        images.append(pygltflib.Image(bufferView=len(views) - 1, mimeType="image/png"))
+        samplers.append(
+            pygltflib.Sampler(magFilter=pygltflib.LINEAR, minFilter=pygltflib.LINEAR_MIPMAP_LINEAR)
+        )
+        textures.append(pygltflib.Texture(sampler=0, source=0))
+        material.pbrMetallicRoughness.baseColorFactor = [1.0, 1.0, 1.0, 1.0]
+        material.pbrMetallicRoughness.baseColorTexture = pygltflib.TextureInfo(index=0)
     blob = b"".join(chunks)
     gltf = pygltflib.GLTF2(
         asset=pygltflib.Asset(version="2.0", generator="kimono_pipeline", extras=extras or {}),
@@ -139,15 +165,10 @@ def glb_bytes(
         scenes=[pygltflib.Scene(nodes=[0])],
         nodes=[pygltflib.Node(mesh=0, name=name)],
         meshes=[mesh],
-        materials=[
-            pygltflib.Material(
-                name="cloth",
-                doubleSided=True,  # single-layer cloth: its inside shows at the openings
-                pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
-                    baseColorFactor=[0.8, 0.8, 0.8, 1.0], metallicFactor=0.0, roughnessFactor=0.9
-                ),
-            )
-        ],
+        materials=[material],
+        images=images,
+        textures=textures,
+        samplers=samplers,
         accessors=accessors,
         bufferViews=views,
         buffers=[pygltflib.Buffer(byteLength=len(blob))],

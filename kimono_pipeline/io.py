@@ -110,9 +110,23 @@ def write_ply(path, V, F, colors=None, comment: str = "") -> None:
     write_bytes(path, ply_bytes(V, F, colors, comment))
 
 
-def write_obj(path, V, F, uv_corners=None, groups=None, group_names=None, comment: str = "") -> None:
-    """Wavefront OBJ with per-corner ``vt`` and one group per part."""
+def write_obj(
+    path,
+    V,
+    F,
+    uv_corners=None,
+    groups=None,
+    group_names=None,
+    comment: str = "",
+    material: tuple | None = None,
+) -> None:
+    """Wavefront OBJ with per-corner ``vt`` and one group per part.
+
+    ``material``: ``(mtl file name, material name)`` to reference (mtllib, usemtl).
+    """
     lines = [f"# {comment}"] if comment else []
+    if material is not None:
+        lines += [f"mtllib {material[0]}", f"usemtl {material[1]}"]
     lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in np.asarray(V)]
     F = np.asarray(F)
     if uv_corners is not None:

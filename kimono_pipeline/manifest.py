@@ -125,7 +125,7 @@ def load_ply(ply, error=None):
     error = error or ManifestError
     ply = Path(ply)
     if not ply.is_file():
-        raise error(f"{ply}: scan not found")
+        raise error(f"{ply}: file not found")
     try:
         mesh = trimesh.load(ply, process=False, force="mesh")
     except Exception as exc:  # trimesh raises many types on broken files

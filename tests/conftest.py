@@ -1,9 +1,17 @@
 from pathlib import Path
 
+import numpy as np
 import pytest
+import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 RAW = ROOT / "raw_scans"
+CFG = yaml.safe_load((ROOT / "config.yaml").read_text())
+
+#: The scans whose generated garments (in perfect correspondence) make the truth library.
+LIBRARY_IDS = ("petite_7AP", "S_narrow", "short_wide", "M_long_arm", "LL_15AR", "tall_slim", "tall_9AT")
+#: Inside the range of LIBRARY_IDS, and unlike any of them.
+FRESH = {"height": 157.0, "bust": 84.0, "waist": 65.0, "hip": 92.0, "yuki": 65.0}
 
 #: Seven bodies from petite (148 cm) to tall (168 cm): the generator's test set.
 SEVEN_BODIES = [
@@ -29,3 +37,34 @@ def seven_kimono(template_spec):
     from kimono_pipeline.synth import kimono_for
 
     return [kimono_for(b, template_spec) for b in SEVEN_BODIES]
+
+
+@pytest.fixture(scope="session")
+def truth_library(template_spec):
+    """A library of the virtual tailor's own garments for base + LIBRARY_IDS (perfect
+    correspondence), and the tailor's garment for FRESH: (library arrays, Kimono)."""
+    from kimono_pipeline import edge_sets as es
+    from kimono_pipeline import library, parts
+    from kimono_pipeline.io import load_template
+    from kimono_pipeline.synth import BASE, TARGETS, kimono_for
+
+    t = load_template(ROOT / "raw_scans" / "template")
+    fp, names, seams = parts.build_parts(t["V"], t["F"], t["face_part"], t["part_names"], CFG["parts"])
+    definitions = {k[len("edges_") :]: v for k, v in t.items() if k.startswith("edges_")}
+    sets = es.build_edge_sets(
+        t["V"], t["F"], definitions, fp, names, {p: CFG["parts"][p]["dimensions"] for p in names}
+    )
+    spec = template_spec
+    bodies = [BASE] + [b for b in TARGETS if b["id"] in LIBRARY_IDS]
+    shapes = [kimono_for(b, spec).V for b in bodies]
+    lib = library.build_library(
+        shapes[0],
+        [(b["id"], V) for b, V in zip(bodies[1:], shapes[1:], strict=True)],
+        t,
+        {"face_part": fp, "part_names": names, "seams": seams},
+        sets,
+    )
+    lib["body_fields"] = np.array(library.BODY_FIELDS)
+    lib["body_measurements"] = np.array([[b[k] for k in library.BODY_FIELDS] for b in bodies])
+    lib["shape_names"] = np.array([b["id"] for b in bodies])
+    return lib, kimono_for(FRESH, spec)

@@ -163,7 +163,7 @@ def test_a_closed_surface_and_broken_files_are_refused(tmp_path):
     (tmp_path / "cut.ply").write_bytes((RAW / "base_9AR" / "scan.ply").read_bytes()[:5000])
     with pytest.raises(CorrespondError, match=r"cut\.ply: (cannot read PLY|empty)"):
         run(tmp_path / "cut.ply", TEMPLATE, tmp_path / "x.ply", tmp_path / "x.json")
-    with pytest.raises(CorrespondError, match=r"missing\.ply: scan not found"):
+    with pytest.raises(CorrespondError, match=r"missing\.ply: file not found"):
         run(tmp_path / "missing.ply", TEMPLATE, tmp_path / "x.ply", tmp_path / "x.json")
     assert not (tmp_path / "x.ply").exists() and not (tmp_path / "x.json").exists()
 

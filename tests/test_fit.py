@@ -12,20 +12,12 @@ import sys
 
 import numpy as np
 import pytest
-import yaml
 
 from kimono_pipeline import edge_sets as es
 from kimono_pipeline import fit as fm
-from kimono_pipeline import library, parts
-from kimono_pipeline.io import load_template
-from kimono_pipeline.synth import BASE, TARGETS, kimono_for, template_spec
-from tests.conftest import ROOT
+from tests.conftest import CFG, FRESH, ROOT
 
-CFG = yaml.safe_load((ROOT / "config.yaml").read_text())
 PM = {p: CFG["parts"][p]["measurements"] for p in CFG["parts"]}
-LIBRARY_IDS = ("petite_7AP", "S_narrow", "short_wide", "M_long_arm", "LL_15AR", "tall_slim", "tall_9AT")
-#: Inside the range of LIBRARY_IDS, and unlike any of them.
-FRESH = {"height": 157.0, "bust": 84.0, "waist": 65.0, "hip": 92.0, "yuki": 65.0}
 
 
 def _kabsch_mm(X, Y):
@@ -37,36 +29,12 @@ def _kabsch_mm(X, Y):
 
 
 @pytest.fixture(scope="module")
-def truth_library():
-    t = load_template(ROOT / "raw_scans" / "template")
-    fp, names, seams = parts.build_parts(t["V"], t["F"], t["face_part"], t["part_names"], CFG["parts"])
-    definitions = {k[len("edges_") :]: v for k, v in t.items() if k.startswith("edges_")}
-    sets = es.build_edge_sets(
-        t["V"], t["F"], definitions, fp, names, {p: CFG["parts"][p]["dimensions"] for p in names}
-    )
-    spec = template_spec()
-    bodies = [BASE] + [b for b in TARGETS if b["id"] in LIBRARY_IDS]
-    shapes = [kimono_for(b, spec).V for b in bodies]
-    lib = library.build_library(
-        shapes[0],
-        [(b["id"], V) for b, V in zip(bodies[1:], shapes[1:], strict=True)],
-        t,
-        {"face_part": fp, "part_names": names, "seams": seams},
-        sets,
-    )
-    lib["body_fields"] = np.array(library.BODY_FIELDS)
-    lib["body_measurements"] = np.array([[b[k] for k in library.BODY_FIELDS] for b in bodies])
-    lib["shape_names"] = np.array([b["id"] for b in bodies])
-    return lib, kimono_for(FRESH, spec).V
-
-
-@pytest.fixture(scope="module")
 def fitter(truth_library):
     return fm.Fitter(truth_library[0], PM, fm.settings_from_config(CFG["fit"]))
 
 
 def test_fresh_body_matches_the_tailors_garment(fitter, truth_library):
-    _, truth = truth_library
+    truth = truth_library[1].V
     res, target = fm.fit_body(fitter, FRESH)
     mean, p95 = _kabsch_mm(res["V"], truth)
     # measured 2.68 / 6.55 mm: the garment is not linear in the body, so a blend of
@@ -177,7 +145,7 @@ def test_cli_fit_writes_mesh_glb_and_the_published_table(library_file, tmp_path,
 
     _, V, F = load_ply(tmp_path / "a/kimono.ply")
     assert np.array_equal(F, truth_library[0]["F"])
-    assert _kabsch_mm(V, truth_library[1])[0] <= 3.0
+    assert _kabsch_mm(V, truth_library[1].V)[0] <= 3.0
     node = subprocess.run(
         ["node", "validate_gltf.mjs", str(tmp_path / "a/kimono.glb")],
         cwd=ROOT / "tests/js",

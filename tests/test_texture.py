@@ -102,3 +102,105 @@ def test_grain_stretch_of_known_maps():
     mirrored = uv.copy()
     mirrored[..., 0] *= -1
     assert grain_report(V, F, mirrored)["flipped"] == len(F)
+
+
+# ------------------------------------------------------------------ UV correction
+from kimono_pipeline import fit as fm  # noqa: E402
+from kimono_pipeline.io import load_template  # noqa: E402
+from tests.conftest import CFG, FRESH, ROOT  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def template():
+    return load_template(ROOT / "raw_scans" / "template")
+
+
+@pytest.fixture(scope="module")
+def corrector(truth_library, template):
+    return tx.corrector_for(truth_library[0], template)
+
+
+def test_correction_of_the_template_gives_back_its_uv(template, truth_library, corrector):
+    # the template's own shape and dimensions: its bolt UV is the answer. Measured
+    # 0.153 / 0.475 cm: the fronts wrap with up to 9 deg of shear, which a solve
+    # that keeps the grain and the lengths spreads, not reproduces
+    uv = corrector.correct_global(template["V"], template["dims"])
+    err = np.linalg.norm(uv - template["uv_corners"], axis=2)
+    assert err.mean() < 0.2 and np.percentile(err, 95) < 0.6, (err.mean(), np.percentile(err, 95))
+    # only the collar's charts (its band folded round the neck) move as a whole
+    pinned = {name for (_, name, _), pin in zip(corrector.anchors, corrector.pinned, strict=True) if pin}
+    assert "tomoeri" in pinned and pinned <= {"eri", "tomoeri"}
+
+
+def test_fresh_body_gets_the_tailors_uv(truth_library, corrector):
+    lib, kimono = truth_library
+    fitter = fm.Fitter(lib, {p: CFG["parts"][p]["measurements"] for p in CFG["parts"]})
+    res, dims = fm.fit_body(fitter, FRESH)
+    uv = corrector.correct_global(res["V"], dims)
+    err = np.linalg.norm(uv - kimono.uv, axis=2)
+    before = np.linalg.norm(lib["uv_corners"] - kimono.uv, axis=2)
+    # measured 0.19 / 0.55 cm (before: 1.6 / 4.9 cm); issue 6 asks 0.5 / 1.5 cm
+    assert err.mean() <= 0.3 and np.percentile(err, 95) <= 0.8, (err.mean(), np.percentile(err, 95))
+    assert before.mean() > 1.0
+    jump = tx.ohashori_jump(
+        uv, lib["F"], lib["piece"], load_template(ROOT / "raw_scans/template")["info"]["uv_probes"]
+    )
+    assert jump == pytest.approx(kimono.dims["mitake"] - kimono.dims["kitake"], abs=0.1)
+    after, was = grain_report(res["V"], lib["F"], uv), grain_report(res["V"], lib["F"], lib["uv_corners"])
+    assert after["flipped"] == 0 and after["stretch_dev_p95"] < was["stretch_dev_p95"]
+    # the published local propagation, the reference: every vertex placed, worse than the global solve
+    edges = {str(d): lib[f"edges__{d}"] for d in lib["dimension_names"]}
+    local = corrector.correct_local(res["V"], dims, edges, lib["base_V"])
+    e_local = np.linalg.norm(local - kimono.uv, axis=2)
+    assert np.isfinite(local).all() and err.mean() < e_local.mean() < 1.5
+
+
+def test_correct_texture_writes_every_output_or_nothing(tmp_path, truth_library):
+    from kimono_pipeline.io import write_ply
+
+    lib, _ = truth_library
+    libfile = tmp_path / "library.npz"
+    np.savez_compressed(libfile, **lib)
+    fitter = fm.Fitter(lib, {p: CFG["parts"][p]["measurements"] for p in CFG["parts"]})
+    res, _ = fm.fit_body(fitter, FRESH)
+    write_ply(tmp_path / "kimono.ply", np.round(res["V"], 5), lib["F"])
+    args = (tmp_path / "kimono.ply", libfile, ROOT / "raw_scans/template", FRESH)
+    settings = {"method": "global", "pattern": "seigaiha", "px_per_cm": 20}
+    fig = tx.run(*args, tmp_path / "out", texture=settings)
+    names = {p.name for p in (tmp_path / "out").iterdir()}
+    assert names == {"kimono.obj", "kimono.mtl", "bolt.png", "kimono.glb", "uv_corners.npy", "metrics.json"}
+    uv = np.load(tmp_path / "out/uv_corners.npy")
+    assert uv.shape == (len(lib["F"]), 3, 2)
+    assert fig["global"]["flipped"] == 0 and fig["ms"]["global"] < 300
+    obj = (tmp_path / "out/kimono.obj").read_text()
+    assert obj.splitlines()[1:3] == ["mtllib kimono.mtl", "usemtl cloth"]
+    assert "map_Kd bolt.png" in (tmp_path / "out/kimono.mtl").read_text()
+    import subprocess
+
+    r = subprocess.run(["node", "validate_gltf.mjs", str(tmp_path / "out/kimono.glb")], cwd=ROOT / "tests/js")
+    assert r.returncode == 0
+    with pytest.raises(tx.TextureError, match="texture.method: expected one of"):
+        tx.run(*args, tmp_path / "bad", texture={**settings, "method": "magic"})
+    assert not (tmp_path / "bad").exists()
+
+
+def test_render_shows_the_check_at_its_size():
+    from kimono_pipeline.render import render
+
+    # a 40 x 32 cm sheet facing the camera (+Z), its UV its own x, y in cm
+    UV, F = _sheet(n=41)
+    UV = UV * np.array([1.0, 0.8])
+    V = np.column_stack([UV[:, 0], UV[:, 1], np.zeros(len(UV))])
+    px = 4
+    front = render(V, F, UV[F], "check", view="front", px_per_cm=px)
+    back = render(V, F, UV[F], "check", view="back", px_per_cm=px)
+    # the image starts 2 cm beyond the sheet; sample the middle of every check square
+    u = np.arange(tx.CHECK_CM / 2, 40, tx.CHECK_CM)
+    v = np.arange(tx.CHECK_CM / 2, 32, tx.CHECK_CM)
+    U, Vv = np.meshgrid(u, v)
+    cols = ((U + 2) * px).astype(int)
+    rows = ((32 + 2 - Vv) * px).astype(int)
+    dark = front[rows, cols, 2] > front[rows, cols, 0]  # the check's dark squares are blue
+    expected = ((np.floor(U / tx.CHECK_CM) + np.floor(Vv / tx.CHECK_CM)) % 2) > 0
+    assert np.array_equal(dark, expected)
+    assert np.array_equal(back[:, ::-1][rows, cols, 2] > back[:, ::-1][rows, cols, 0], expected)

@@ -154,6 +154,30 @@ def test_every_body_is_fitted_to_its_dimensions(work):
     assert r.returncode == 0, r.stdout
 
 
+def test_every_body_gets_corrected_uv_textured_files_and_renders(work):
+    import yaml
+
+    bodies = [b["name"] for b in yaml.safe_load((work / "config.yaml").read_text())["bodies"]]
+    glbs = []
+    for b in bodies:
+        d = work / "results/correct_texture" / b
+        m = json.loads((d / "metrics.json").read_text())
+        assert m["global"]["flipped"] == 0, b
+        assert m["global"]["stretch_dev_p95"] < m["before"]["stretch_dev_p95"], b
+        # the fold jump follows this body's ohashori (mitake - kitake)
+        assert abs(m["global"]["ohashori_jump_cm"] - m["ohashori_target_cm"]) < 0.1, b
+        assert np.load(d / "uv_corners.npy").shape == (24955, 3, 2)
+        glbs.append(str(d / "kimono.glb"))
+        renders = sorted(p.name for p in (work / "results/render_texture" / b).glob("*.png"))
+        assert (
+            len(renders) == 12 and "asanoha_after_back.png" in renders and "bolt_check_after.png" in renders
+        )
+    r = subprocess.run(
+        ["node", "validate_gltf.mjs", *glbs], cwd=ROOT / "tests/js", capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stdout
+
+
 def _dry_run_jobs(work) -> set:
     r = subprocess.run(SNAKEMAKE + ["--cores", "2", "-n"], cwd=work, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-3000:]
@@ -205,7 +229,8 @@ def test_adding_a_scanned_size_reruns_only_its_jobs_and_the_library(work, extra_
     # fitted again on the new library; the parts, the edge sets, the other scans and
     # the bodies' sizing do not change
     expected |= {("build_library", ""), ("summarize_scans", ""), ("all", "")}
-    expected |= {("fit_body", f"body={b}") for b in ("petite", "S", "M_standard", "L", "LL", "tall")}
+    for rule in ("fit_body", "correct_texture", "render_texture"):
+        expected |= {(rule, f"body={b}") for b in ("petite", "S", "M_standard", "L", "LL", "tall")}
     assert _dry_run_jobs(work) == expected
 
 
@@ -226,7 +251,8 @@ def test_rejected_scan_stops_the_library_and_keeps_the_last_one(work, extra_scan
 
 def test_regenerating_on_one_core_is_byte_identical(work):
     outputs = ["results/library", "results/build_parts", "results/build_edge_sets", "results/measure_scan"]
-    outputs += [f"results/fit_body/{b}" for b in ("petite", "S", "M_standard", "L", "LL", "tall")]
+    for rule in ("fit_body", "correct_texture", "render_texture"):
+        outputs += [f"results/{rule}/{b}" for b in ("petite", "S", "M_standard", "L", "LL", "tall")]
     outputs += ["results/correspond_scan", "results/register_scan", "results/clean_scan"]
 
     def snapshot():

@@ -37,3 +37,51 @@ rule fit_body:
         },
     script:
         "../scripts/fit_body.py"
+
+
+rule correct_texture:
+    input:
+        ply="results/fit_body/{body}/kimono.ply",
+        library="results/library/library.npz",
+        template=f"{config['template']}/template.npz",
+        code=PACKAGE,
+    output:
+        obj="results/correct_texture/{body}/kimono.obj",
+        mtl="results/correct_texture/{body}/kimono.mtl",
+        png="results/correct_texture/{body}/bolt.png",
+        glb="results/correct_texture/{body}/kimono.glb",
+        uv="results/correct_texture/{body}/uv_corners.npy",
+        figures="results/correct_texture/{body}/metrics.json",
+    log:
+        "logs/correct_texture/{body}.log",
+    benchmark:
+        "benchmarks/rule_benchmarks/correct_texture/{body}.tsv"
+    params:
+        body=body_params,
+        template_dir=config["template"],
+        texture=config["texture"],
+        sizing={
+            "bolt_width": config["sizing"]["bolt_width"],
+            "formulas": config["sizing"].get("formulas", {}),
+        },
+    script:
+        "../scripts/correct_texture.py"
+
+
+rule render_texture:
+    input:
+        ply="results/fit_body/{body}/kimono.ply",
+        uv="results/correct_texture/{body}/uv_corners.npy",
+        library="results/library/library.npz",
+        code=PACKAGE,
+    output:
+        directory("results/render_texture/{body}"),
+    log:
+        "logs/render_texture/{body}.log",
+    benchmark:
+        "benchmarks/rule_benchmarks/render_texture/{body}.tsv"
+    params:
+        px_per_cm=config["texture"]["render_px_per_cm"],
+        patterns=config["texture"]["render_patterns"],
+    script:
+        "../scripts/render_texture.py"

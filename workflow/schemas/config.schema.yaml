@@ -96,6 +96,19 @@ properties:
       extrapolation_limit: {type: number, minimum: 0, maximum: 1}
     required: [lambda, bounds, prior_weight, extrapolation_limit]
     additionalProperties: false
+  texture:
+    type: object
+    properties:
+      method: {enum: [global, local]}
+      pattern: {enum: [check, yagasuri, asanoha, seigaiha]}
+      px_per_cm: {type: number, exclusiveMinimum: 0, maximum: 200}
+      render_px_per_cm: {type: number, exclusiveMinimum: 0, maximum: 20}
+      render_patterns:
+        type: array
+        minItems: 1
+        items: {enum: [check, yagasuri, asanoha, seigaiha]}
+    required: [method, pattern, px_per_cm, render_px_per_cm, render_patterns]
+    additionalProperties: false
   bodies:
     type: array
     minItems: 1
@@ -111,5 +124,5 @@ properties:
         neck: {type: number}
       required: [name, height, bust, waist, hip]
       additionalProperties: false
-required: [manifest, template, base_scan, sizing, clean, register, correspond, parts, library, fit, bodies]
+required: [manifest, template, base_scan, sizing, clean, register, correspond, parts, library, fit, texture, bodies]
 additionalProperties: false

@@ -1,0 +1,129 @@
+"""Texture (UV) correction against the generator's true UVs, and its speed.
+
+Run after the main job: .venv/bin/python benchmarks/texture_report.py
+
+For three bodies that no scan has (truth: the virtual tailor's garment for the
+body, kimono_pipeline.synth.kimono_for) and for every target scan left out of
+the library in turn (truth: raw_scans/<id>/truth/uv_corners.npy), the body is
+fitted, its UVs corrected by both methods, and compared with the true UVs
+(per face corner, cm). Also per body: warp/weft stretch |s - 1| p95, shear p95
+and flipped triangles of the UV -> 3D map before (the library's UVs on the
+fitted mesh) and after, the ohashori UV jump against its true value, and the
+time of each method. Targets (issue 6): stretch p95 <= 2 %, shear p95 <= 2 deg,
+no flips; UV error mean <= 0.5 cm and p95 <= 1.5 cm; ohashori jump within
+0.5 cm; global correction <= 300 ms.
+"""
+
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+from fit_report import FRESH, loo_library
+
+from kimono_pipeline import fit as fm
+from kimono_pipeline import library, texture
+from kimono_pipeline.edge_sets import load_edge_sets
+from kimono_pipeline.io import load_template
+from kimono_pipeline.manifest import load_manifest
+from kimono_pipeline.measure import grain_report
+
+
+def row(lib, template, pm, settings, sizing, body, truth_uv, truth_jump, truth_V=None):
+    f = fm.Fitter(lib, pm, settings, sizing=sizing)
+    res, dims = fm.fit_body(f, body)
+    V = res["V"]
+    C = texture.corrector_for(lib, template)
+    probes = template["info"]["uv_probes"]
+    out = {"before": grain_report(V, lib["F"], lib["uv_corners"])}
+    out["before"]["uv"] = np.linalg.norm(lib["uv_corners"] - truth_uv, axis=2).ravel()
+    out["before"]["jump"] = texture.ohashori_jump(lib["uv_corners"], lib["F"], lib["piece"], probes)
+    for name in texture.METHODS:
+        t0 = time.perf_counter()
+        uv = texture.correct(C, name, V, dims, lib)
+        ms = 1000 * (time.perf_counter() - t0)
+        rep = grain_report(V, lib["F"], uv)
+        rep["uv"] = np.linalg.norm(uv - truth_uv, axis=2).ravel()
+        rep["jump"] = texture.ohashori_jump(uv, lib["F"], lib["piece"], probes)
+        rep["ms"] = ms
+        out[name] = rep
+    if truth_V is not None:
+        out["truth"] = grain_report(truth_V, lib["F"], truth_uv)
+    out["true_jump"] = truth_jump
+    return out
+
+
+def show(name, r):
+    print(f"== {name}  (true ohashori jump {r['true_jump']:.2f} cm)")
+    for m in ("before", "global", "local"):
+        x = r[m]
+        ms = f"{x['ms']:7.1f} ms" if "ms" in x else " " * 10
+        print(
+            f"  {m:7s}{ms}  uv error mean {x['uv'].mean():5.2f} p95 {np.percentile(x['uv'], 95):5.2f} cm"
+            f"  jump {x['jump']:6.2f} ({x['jump'] - r['true_jump']:+.2f})  stretch p95 "
+            f"{100 * x['stretch_dev_p95']:5.2f} %  shear p95 {x['shear_deg_p95']:5.2f} deg"
+            f"  flips {x['flipped']}"
+        )
+    if "truth" in r:
+        t = r["truth"]
+        print(
+            f"  the true garment itself: stretch p95 {100 * t['stretch_dev_p95']:.2f} %,"
+            f" shear {t['shear_deg_p95']:.2f}"
+        )
+
+
+def main() -> None:
+    cfg = yaml.safe_load(Path("config.yaml").read_text())
+    lib = fm.load_library("results/library/library.npz")
+    t = load_template(cfg["template"])
+    pm = {p: cfg["parts"][p]["measurements"] for p in cfg["parts"]}
+    settings = fm.settings_from_config(cfg["fit"])
+    sizing = {"bolt_width": cfg["sizing"]["bolt_width"], "formulas": cfg["sizing"].get("formulas", {})}
+    from kimono_pipeline.synth import kimono_for, template_spec
+
+    spec = template_spec()
+    rows = {}
+    for b in FRESH:
+        k = kimono_for(b, spec)
+        name = "fresh " + "/".join(f"{b[x]:g}" for x in library.BODY_FIELDS)
+        rows[name] = row(lib, t, pm, settings, sizing, b, k.uv, k.dims["mitake"] - k.dims["kitake"], k.V)
+        show(name, rows[name])
+    parts = library.load_parts("results/build_parts/parts.npz")
+    sets = load_edge_sets("results/build_edge_sets/edge_sets.npz")
+    scans = load_manifest(cfg["manifest"])
+    raw = Path(cfg["manifest"]).parent
+    V = {
+        r["id"]: library.load_corresponded(f"results/correspond_scan/{r['id']}.ply", t["F"], scan=r["id"])
+        for r in scans
+    }
+    import json
+
+    for r in scans:
+        if r["id"] == cfg["base_scan"]:
+            continue
+        sub = loo_library(scans, V, cfg["base_scan"], r["id"], t, parts, sets)
+        truth = json.loads((raw / r["id"] / "truth/dimensions.json").read_text())
+        body = {k: r[k] for k in library.BODY_FIELDS}
+        uv_true = np.load(raw / r["id"] / "truth/uv_corners.npy")
+        rows[f"LOO {r['id']}"] = row(sub, t, pm, settings, sizing, body, uv_true, truth["ohashori"])
+        show(f"LOO {r['id']}", rows[f"LOO {r['id']}"])
+    for group in ("fresh", "LOO"):
+        rs = [v for k, v in rows.items() if k.startswith(group)]
+        for m in ("before", "global", "local"):
+            uv_mean = np.mean([x[m]["uv"].mean() for x in rs])
+            uv_p95 = np.mean([np.percentile(x[m]["uv"], 95) for x in rs])
+            jump = max(abs(x[m]["jump"] - x["true_jump"]) for x in rs)
+            stretch = np.mean([x[m]["stretch_dev_p95"] for x in rs])
+            shear = np.mean([x[m]["shear_deg_p95"] for x in rs])
+            flips = max(x[m]["flipped"] for x in rs)
+            print(
+                f"{group.lower()}_{m}: uv_mean_cm {uv_mean:.2f} uv_p95_cm {uv_p95:.2f}"
+                f" jump_err_max_cm {jump:.2f}"
+                f" stretch_p95_pct {100 * stretch:.2f} shear_p95_deg {shear:.2f} flips_max {flips}"
+            )
+    for m in ("global", "local"):
+        print(f"texture_{m}_ms_median: {np.median([v[m]['ms'] for v in rows.values()]):.1f}")
+
+
+if __name__ == "__main__":
+    main()

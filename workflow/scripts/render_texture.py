@@ -1,0 +1,14 @@
+import logging
+
+from kimono_pipeline.render import run
+
+logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)
+names = run(
+    snakemake.input.ply,
+    snakemake.input.uv,
+    snakemake.input.library,
+    snakemake.output[0],
+    px_per_cm=snakemake.params.px_per_cm,
+    patterns=list(snakemake.params.patterns),
+)
+logging.info("wrote %s", names)
