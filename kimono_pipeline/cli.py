@@ -26,6 +26,7 @@ def _body(a) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="kimono-pipeline", description=__doc__)
+    ap.add_argument("--verbose", action="store_true", help="print the traceback of an error")
     sub = ap.add_subparsers(dest="cmd", required=True)
 
     p = sub.add_parser("sizing", help="body measurements -> tailoring dimensions (cm)")
@@ -124,7 +125,11 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     try:
         return _dispatch(a)
-    except ValueError as exc:  # SizingError, LayoutError, ManifestError, GarmentError
+    except (ValueError, OSError) as exc:  # SizingError, ManifestError, FitError, ..., unreadable files
+        if a.verbose:
+            import traceback
+
+            traceback.print_exc()
         print(f"kimono-pipeline {a.cmd}: error: {exc}", file=sys.stderr)
         return 2
 

@@ -182,3 +182,19 @@ def test_cli_fit_names_a_missing_library(tmp_path):
     r = _cli("--library", str(tmp_path / "none.npz"), "--height", "157", "--bust", "84", "--waist", "65",
              "--hip", "92", "--out", str(tmp_path / "x"))  # fmt: skip
     assert r.returncode == 2 and f"{tmp_path}/none.npz: library not found" in r.stderr
+
+
+def test_verbose_gives_the_traceback(tmp_path):
+    cmd = [
+        sys.executable,
+        "-m",
+        "kimono_pipeline.cli",
+        "--verbose",
+        "fit",
+        "--library",
+        str(tmp_path / "none.npz"),
+    ]
+    cmd += ["--height", "157", "--bust", "84", "--waist", "65", "--hip", "92", "--out", str(tmp_path / "x")]
+    r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "Traceback (most recent call last)" in r.stderr
+    assert r.stderr.strip().splitlines()[-1].startswith("kimono-pipeline fit: error: ")
