@@ -17,42 +17,45 @@ from .texture import bolt_color
 LIGHT = np.array([-0.35, 0.45, 0.82])
 AMBIENT = 0.35
 #: Scale of the bolt layout images, px per cm.
-LAYOUT_PX = 4.0
+LAYOUT_PX = 3.0
 
 
 def _raster(P: np.ndarray, F: np.ndarray, width: int, height: int):
-    """Face id and barycentrics per pixel of triangles ``P`` ((n, 3): pixel x, pixel y, depth)."""
-    face = np.full((height, width), -1, dtype=np.int64)
-    bary = np.zeros((height, width, 3))
-    zbuf = np.full((height, width), -np.inf)
+    """Face id and barycentrics per pixel of triangles ``P`` ((n, 3): pixel x, pixel y, depth).
+
+    Vectorised: every (face, pixel of its bounding box) pair at once; per pixel the
+    nearest face wins (the larger depth; on a tie the first face).
+    """
     T = P[F]
-    lo = np.floor(T[:, :, :2].min(axis=1)).astype(int)
-    hi = np.ceil(T[:, :, :2].max(axis=1)).astype(int)
-    lo = np.clip(lo, 0, [width - 1, height - 1])
-    hi = np.clip(hi, 0, [width - 1, height - 1])
-    for f in range(len(F)):
-        (x0, y0), (x1, y1) = lo[f], hi[f]
-        if x1 < x0 or y1 < y0:
-            continue
-        xs, ys = np.meshgrid(np.arange(x0, x1 + 1) + 0.5, np.arange(y0, y1 + 1) + 0.5)
-        a, b, c = T[f]
-        den = (b[1] - c[1]) * (a[0] - c[0]) + (c[0] - b[0]) * (a[1] - c[1])
-        if abs(den) < 1e-12:
-            continue
-        w0 = ((b[1] - c[1]) * (xs - c[0]) + (c[0] - b[0]) * (ys - c[1])) / den
-        w1 = ((c[1] - a[1]) * (xs - c[0]) + (a[0] - c[0]) * (ys - c[1])) / den
-        w2 = 1.0 - w0 - w1
-        inside = (w0 >= 0) & (w1 >= 0) & (w2 >= 0)
-        if not inside.any():
-            continue
-        z = w0 * a[2] + w1 * b[2] + w2 * c[2]
-        yy, xx = ys.astype(int), xs.astype(int)
-        win = inside & (z > zbuf[yy, xx])
-        yy, xx = yy[win], xx[win]
-        zbuf[yy, xx] = z[win]
-        face[yy, xx] = f
-        bary[yy, xx] = np.stack([w0[win], w1[win], w2[win]], axis=1)
-    return face, bary
+    lo = np.clip(np.floor(T[:, :, :2].min(axis=1)).astype(np.int64), 0, [width - 1, height - 1])
+    hi = np.clip(np.ceil(T[:, :, :2].max(axis=1)).astype(np.int64), 0, [width - 1, height - 1])
+    a, b, c = T[:, 0], T[:, 1], T[:, 2]
+    den = (b[:, 1] - c[:, 1]) * (a[:, 0] - c[:, 0]) + (c[:, 0] - b[:, 0]) * (a[:, 1] - c[:, 1])
+    ok = (np.abs(den) > 1e-12) & (hi >= lo).all(axis=1)
+    nx = np.where(ok, hi[:, 0] - lo[:, 0] + 1, 0)
+    ny = np.where(ok, hi[:, 1] - lo[:, 1] + 1, 0)
+    counts = nx * ny
+    f = np.repeat(np.arange(len(F)), counts)
+    k = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    x = lo[f, 0] + k % nx[f]
+    y = lo[f, 1] + k // nx[f]
+    xs, ys = x + 0.5, y + 0.5
+    d = np.where(ok, den, 1.0)[f]
+    w0 = ((b[f, 1] - c[f, 1]) * (xs - c[f, 0]) + (c[f, 0] - b[f, 0]) * (ys - c[f, 1])) / d
+    w1 = ((c[f, 1] - a[f, 1]) * (xs - c[f, 0]) + (a[f, 0] - c[f, 0]) * (ys - c[f, 1])) / d
+    w2 = 1.0 - w0 - w1
+    inside = (w0 >= 0) & (w1 >= 0) & (w2 >= 0)
+    f, x, y, w0, w1, w2 = (q[inside] for q in (f, x, y, w0, w1, w2))
+    z = w0 * a[f, 2] + w1 * b[f, 2] + w2 * c[f, 2]
+    pix = y * width + x
+    order = np.lexsort((-f, z, pix))  # per pixel: depth ascending, then the first face last
+    last = np.r_[pix[order][1:] != pix[order][:-1], True]
+    win = order[last]
+    face = np.full(height * width, -1, dtype=np.int64)
+    bary = np.zeros((height * width, 3))
+    face[pix[win]] = f[win]
+    bary[pix[win]] = np.column_stack([w0[win], w1[win], w2[win]])
+    return face.reshape(height, width), bary.reshape(height, width, 3)
 
 
 #: Samples per pixel along each axis: the print is averaged over them (no moire).
@@ -120,24 +123,27 @@ def render(V, F, uv_corners, pattern: str, *, view: str = "front", px_per_cm: fl
     return render_all(V, F, {"uv": uv_corners}, [pattern], view=view, px_per_cm=px_per_cm)[("uv", pattern)]
 
 
-def bolt_layout(F, uv_corners, pattern: str, *, bolt_width: float, length: float, px_per_cm: float = 2.0):
-    """(h, w, 3) uint8: the bolt (u across, v up the image) with the cloth each face
-    shows printed and the rest of the bolt (seam allowances, folds) faded."""
+def bolt_layout(F, uv_corners, patterns, *, bolt_width: float, length: float, px_per_cm: float = 3.0) -> dict:
+    """``{pattern: (h, w, 3) uint8}``: the bolt (u across, v up the image) with the
+    cloth each face shows printed and the rest of the bolt (seam allowances, the
+    cloth folded out of sight) faded. One raster for all patterns."""
     F = np.asarray(F)
     uv = np.asarray(uv_corners, dtype=np.float64)
-    px_per_cm = px_per_cm * SUPERSAMPLE
     width, height = int(np.ceil(bolt_width * px_per_cm)), int(np.ceil(length * px_per_cm))
     P = np.concatenate(
         [uv[:, :, 0:1] * px_per_cm, (length - uv[:, :, 1:2]) * px_per_cm, np.zeros((len(F), 3, 1))], 2
     )
-    face, bary = _raster(P.reshape(-1, 3), np.arange(3 * len(F)).reshape(-1, 3), width, height)
+    face, _ = _raster(P.reshape(-1, 3), np.arange(3 * len(F)).reshape(-1, 3), width, height)
     u = (np.arange(width) + 0.5) / px_per_cm
     v = length - (np.arange(height) + 0.5) / px_per_cm
     U, Vv = np.meshgrid(u, v)
-    cloth = bolt_color(np.column_stack([U.ravel(), Vv.ravel()]), pattern).reshape(height, width, 3)
-    img = 0.35 * cloth + 0.65
-    img[face >= 0] = cloth[face >= 0]
-    return np.round(255 * _downsample(img, SUPERSAMPLE)).astype(np.uint8)
+    out = {}
+    for pattern in patterns:
+        cloth = bolt_color(np.column_stack([U.ravel(), Vv.ravel()]), pattern).reshape(height, width, 3)
+        img = 0.35 * cloth + 0.65
+        img[face >= 0] = cloth[face >= 0]
+        out[pattern] = np.round(255 * img).astype(np.uint8)
+    return out
 
 
 def run(fitted_ply, uv_npy, library_npz, out_dir, *, px_per_cm: float, patterns) -> list:
@@ -171,10 +177,10 @@ def run(fitted_ply, uv_npy, library_npz, out_dir, *, px_per_cm: float, patterns)
             scale[f"{pattern}_{when}_{view}.png"] = px_per_cm
     for when, uv in uv_sets.items():
         width, length = float(np.ceil(uv[..., 0].max() + 1.0)), float(np.ceil(uv[..., 1].max() + 2.0))
-        for pattern in patterns:
-            name = f"bolt_{pattern}_{when}.png"
-            images[name] = bolt_layout(F, uv, pattern, bolt_width=width, length=length, px_per_cm=LAYOUT_PX)
-            scale[name] = LAYOUT_PX
+        layouts = bolt_layout(F, uv, patterns, bolt_width=width, length=length, px_per_cm=LAYOUT_PX)
+        for pattern, im in layouts.items():
+            images[f"bolt_{pattern}_{when}.png"] = im
+            scale[f"bolt_{pattern}_{when}.png"] = LAYOUT_PX
     out = Path(out_dir)
     tmp = out.with_name(f".{out.name}.tmp")
     shutil.rmtree(tmp, ignore_errors=True)
