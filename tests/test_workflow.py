@@ -266,3 +266,42 @@ def test_regenerating_on_one_core_is_byte_identical(work):
     after = snapshot()
     assert after.keys() == before.keys()
     assert [k for k in before if before[k] != after[k]] == []
+
+
+def test_a_run_killed_mid_stage_then_rerun_gives_the_same_outputs(work):
+    import os
+    import signal
+    import time
+
+    outputs = ["results/correspond_scan", "results/measure_scan", "results/library", "results/fit_body/LL"]
+
+    def snapshot():
+        return {
+            str(p.relative_to(work)): p.read_bytes() for d in outputs for p in sorted((work / d).rglob("*.*"))
+        }
+
+    before = snapshot()
+    # one scan's files and the library gone: the run must make them again (Snakemake
+    # does not remake an intermediate file whose downstream outputs are up to date)
+    for p in (work / "results").glob("*/S_7AR.*"):
+        p.unlink()
+    shutil.rmtree(work / "results/library")
+    log = work / "logs/correspond_scan/S_7AR.log"
+    log.unlink(missing_ok=True)
+    proc = subprocess.Popen(SNAKEMAKE + ["--cores", "2"], cwd=work, start_new_session=True,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    deadline = time.time() + 300
+    while not log.exists() and time.time() < deadline:  # correspond_scan of S_7AR has started
+        time.sleep(0.2)
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert log.exists() and not (work / "results/correspond_scan/S_7AR.ply").exists()
+    assert subprocess.run(SNAKEMAKE + ["--unlock"], cwd=work, capture_output=True).returncode == 0
+    r = subprocess.run(
+        SNAKEMAKE + ["--cores", "2", "--rerun-incomplete"], cwd=work, capture_output=True, text=True
+    )
+    assert r.returncode == 0, r.stderr[-3000:]
+    after = snapshot()
+    assert after.keys() == before.keys()
+    assert [k for k in before if before[k] != after[k]] == []
