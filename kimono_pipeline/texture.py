@@ -375,10 +375,9 @@ class UVCorrector:
     def correct_global(self, V: np.ndarray, dims: dict) -> np.ndarray:
         """(m, 3, 2) corrected bolt UV (cm) for the fitted vertices ``V`` ((n, 3) cm): one sparse solve."""
         k = len(self.vertex)
-        target = self.dhat * self._edge_lengths(V)[:, None]  # x_e = l_e d_e: E_d and E_r met
-        Ht = np.einsum("eij,ej->ei", self.H, target) + 0.0
-        # E_n pulls toward the base edge: add w_n (d0 - t) to the target term
-        Ht += W_NEIGHBOUR * (self.d0 - target)
+        # the gradient of w_d (x.d - l)^2 + w_r (x.n)^2 + w_n |x - d0|^2 is 2 (H x - h),
+        # h = w_d l d + w_n d0: the 3D length along the base grain, pulled to the base edge
+        Ht = W_DISTANCE * self.dhat * self._edge_lengths(V)[:, None] + W_NEIGHBOUR * self.d0
         b = np.zeros((2, k))
         for a in range(2):
             np.add.at(b[a], self.E[:, 0], Ht[:, a])
