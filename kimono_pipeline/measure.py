@@ -96,24 +96,8 @@ def uv_singular_values(V: np.ndarray, F: np.ndarray, uv: np.ndarray):
     area : (m,) float
         3D area.
     """
-    P = V[F]
-    e1 = P[:, 1] - P[:, 0]
-    e2 = P[:, 2] - P[:, 0]
-    n = np.cross(e1, e2)
-    area2 = np.linalg.norm(n, axis=1)
-    # orthonormal frame of each triangle
-    x = e1 / np.linalg.norm(e1, axis=1, keepdims=True)
-    y = np.cross(n / area2[:, None], x)
-    p1 = np.stack([np.einsum("ij,ij->i", e1, x), np.zeros(len(F))], 1)
-    p2 = np.stack([np.einsum("ij,ij->i", e2, x), np.einsum("ij,ij->i", e2, y)], 1)
-    d1 = uv[:, 1] - uv[:, 0]
-    d2 = uv[:, 2] - uv[:, 0]
-    Muv = np.stack([d1, d2], 2)  # columns: uv edge vectors (m, 2, 2)
-    M3 = np.stack([p1, p2], 2)
-    uv_area = 0.5 * (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0])
-    J = M3 @ np.linalg.inv(Muv)  # maps uv -> local 3D coordinates
-    s = np.linalg.svd(J, compute_uv=False)
-    return s, uv_area, 0.5 * area2
+    J, uv_area, area = _uv_to_3d(np.asarray(V, float), np.asarray(F), np.asarray(uv, float))
+    return np.linalg.svd(J, compute_uv=False), uv_area, area
 
 
 def _uv_to_3d(V, F, uv):
@@ -193,9 +177,7 @@ def stretch_report(V, F, uv, lo=0.9, hi=1.1) -> dict:
     s, uv_area, area = uv_singular_values(V, F, uv)
     ok = (s[:, 0] <= hi) & (s[:, 1] >= lo)
     dev = np.abs(s - 1.0).max(axis=1)
-    order = np.argsort(dev)
-    cum = np.cumsum(area[order]) / area.sum()
-    p95 = float(dev[order][np.searchsorted(cum, 0.95)])
+    p95 = _area_percentile(dev, area, 95)
     return {
         "area_fraction_in_range": float(area[ok].sum() / area.sum()),
         "flipped": int((uv_area <= 0).sum()),
