@@ -1,8 +1,9 @@
 """Binary glTF 2.0 (.glb) of a kimono mesh, with named morph targets.
 
 glTF's unit is the metre: positions (and morph offsets) are converted from the
-package's cm at this edge, and the bolt UV goes into ``TEXCOORD_0`` in metres of
-bolt as well (so a texture of 1 m of bolt per repeat tiles at physical scale).
+package's cm at this edge. The bolt UV goes into ``TEXCOORD_0`` in metres of bolt
+as well, or, with an embedded repeat of the print, in repeats of it (so any viewer
+tiles the print at physical scale).
 glTF keeps attributes per vertex, so vertices are split where the UV is
 discontinuous (seams, the ohashori jump): :func:`split_by_uv` gives the template
 vertex of every glTF vertex.
@@ -26,30 +27,37 @@ def split_by_uv(F: np.ndarray, uv_corners: np.ndarray):
     Parameters
     ----------
     F : (m, 3) int
-    uv_corners : (m, 3, 2) float
-        UV of every face corner.
+    uv_corners : (m, 3, d) float
+        UV of every face corner (d = 2; 4 for two UV sets side by side).
 
     Returns
     -------
     vertex : (k,) int
         Template vertex of every glTF vertex.
-    uv : (k, 2) float
+    uv : (k, d) float
     faces : (m, 3) int
         ``F`` re-indexed into the glTF vertices.
     """
     corner_v = np.asarray(F, dtype=np.int64).ravel()
-    corner_uv = np.asarray(uv_corners, dtype=np.float64).reshape(-1, 2)
+    corner_uv = np.asarray(uv_corners, dtype=np.float64).reshape(len(corner_v), -1)
     # UVs of one vertex that agree to 1e-6 cm are the same point of the bolt
     key = np.column_stack([corner_v, np.round(corner_uv * 1e6).astype(np.int64)])
-    uniq, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
-    return uniq[:, 0], corner_uv[first], inv.reshape(-1, 3)
+    # np.unique(key, axis=0) by a stable lexsort (rows in the same order, the first
+    # corner of each kept): 12 ms instead of 150 ms on a kimono's 75 k corners
+    order = np.lexsort(key.T[::-1])
+    k = key[order]
+    new = np.ones(len(k), dtype=bool)
+    new[1:] = (k[1:] != k[:-1]).any(axis=1)
+    first = order[new]
+    inv = np.empty(len(k), dtype=np.int64)
+    inv[order] = np.cumsum(new) - 1
+    return key[first, 0], corner_uv[first], inv.reshape(-1, 3)
 
 
 def _vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    N = np.zeros_like(V)
-    for c in range(3):
-        np.add.at(N, F[:, c], n)
+    corners = F.T.ravel()  # corner 0 of every face, then 1, then 2: np.add.at's order
+    N = np.column_stack([np.bincount(corners, np.tile(n[:, c], 3), len(V)) for c in range(3)])
     length = np.linalg.norm(N, axis=1, keepdims=True)
     return N / np.where(length > 0, length, 1.0)
 
@@ -65,6 +73,8 @@ def glb_bytes(
     extras: dict | None = None,
     texture_png: bytes | None = None,
     texture_cm: tuple | None = None,
+    uv_alt_corners: np.ndarray | None = None,
+    split: tuple | None = None,
 ) -> bytes:
     """A .glb of one mesh, optionally with morph targets.
 
@@ -88,11 +98,27 @@ def glb_bytes(
         texture and tiled (REPEAT); ``TEXCOORD_0`` is then the UV in repeats,
         ``(u / width, -v / length)`` for ``texture_cm = (width, length)`` (glTF's
         t runs down the image, the bolt's v up).
+    uv_alt_corners : (m, 3, 2) float, optional
+        A second UV set (cm), written as ``TEXCOORD_1`` in the same unit: the
+        try-on page toggles between the corrected and the uncorrected UV.
+    split : (vertex, faces), optional
+        :func:`split_by_uv` of UVs with the same discontinuities, computed once
+        (the try-on server's corrected UVs always split like the library's): every
+        corner of a glTF vertex must have the same UV.
     """
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
     if uv_corners is not None:
-        vertex, uv, faces = split_by_uv(F, uv_corners)
+        both = np.asarray(uv_corners, dtype=np.float64)
+        if uv_alt_corners is not None:
+            both = np.concatenate([both, np.asarray(uv_alt_corners, dtype=np.float64)], axis=-1)
+        if split is None:
+            vertex, uv, faces = split_by_uv(F, both)
+        else:
+            vertex, faces = split
+            corner = np.empty(len(vertex), dtype=np.int64)
+            corner[np.asarray(faces).ravel()] = np.arange(faces.size)
+            uv = both.reshape(faces.size, -1)[corner]
     else:
         vertex, uv, faces = np.arange(len(V)), None, F
     normals = _vertex_normals(V, F)[vertex]
@@ -120,9 +146,17 @@ def glb_bytes(
     normal = add(normals.astype(np.float32), target=pygltflib.ARRAY_BUFFER)
     attributes = pygltflib.Attributes(POSITION=position, NORMAL=normal)
     if uv is not None:
-        attributes.TEXCOORD_0 = add(
-            (uv * M_PER_CM).astype(np.float32), target=pygltflib.ARRAY_BUFFER, kind="VEC2"
-        )
+
+        def texcoord(uv_cm):
+            if texture_cm is None:
+                return (uv_cm * M_PER_CM).astype(np.float32)
+            return np.column_stack([uv_cm[:, 0] / texture_cm[0], -uv_cm[:, 1] / texture_cm[1]]).astype(
+                np.float32
+            )
+
+        attributes.TEXCOORD_0 = add(texcoord(uv[:, :2]), target=pygltflib.ARRAY_BUFFER, kind="VEC2")
+        if uv.shape[1] == 4:
+            attributes.TEXCOORD_1 = add(texcoord(uv[:, 2:]), target=pygltflib.ARRAY_BUFFER, kind="VEC2")
     targets = []
     if morph_offsets is not None:
         for d in np.asarray(morph_offsets, dtype=np.float64):

@@ -179,6 +179,16 @@ def test_correct_texture_writes_every_output_or_nothing(tmp_path, truth_library)
 
     r = subprocess.run(["node", "validate_gltf.mjs", str(tmp_path / "out/kimono.glb")], cwd=ROOT / "tests/js")
     assert r.returncode == 0
+    # the embedded print is one repeat: TEXCOORD_0 counts repeats (t down the image)
+    import pygltflib
+
+    g = pygltflib.GLTF2().load(str(tmp_path / "out/kimono.glb"))
+    acc = g.accessors[g.meshes[0].primitives[0].attributes.TEXCOORD_0]
+    view = g.bufferViews[acc.bufferView]
+    tex = np.frombuffer(g.binary_blob()[view.byteOffset :][: view.byteLength], np.float32).reshape(-1, 2)
+    w, h = tx.TILE_CM["seigaiha"]
+    np.testing.assert_allclose(tex.min(0) * [w, -h], [uv[..., 0].min(), uv[..., 1].max()], atol=1e-4)
+    np.testing.assert_allclose(tex.max(0) * [w, -h], [uv[..., 0].max(), uv[..., 1].min()], atol=1e-4)
     with pytest.raises(tx.TextureError, match="texture.method: expected one of"):
         tx.run(*args, tmp_path / "bad", texture={**settings, "method": "magic"})
     assert not (tmp_path / "bad").exists()
