@@ -46,12 +46,10 @@ def clean(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None, *, settings: 
     fig["mannequin_vertices_removed"] = int((~keep).sum())
     Fk = F[keep[F].all(axis=1)]
     ms = pymeshlab.MeshSet()
-    vc = None
+    vc = {}  # pymeshlab takes no None for a missing colour matrix
     if colors is not None:
-        vc = np.c_[np.asarray(colors, float) / 255.0, np.ones(len(V))]
-    ms.add_mesh(
-        pymeshlab.Mesh(vertex_matrix=np.asarray(V, float), face_matrix=Fk.astype(np.int32), v_color_matrix=vc)
-    )
+        vc["v_color_matrix"] = np.c_[np.asarray(colors, float) / 255.0, np.ones(len(V))]
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(V, float), face_matrix=Fk.astype(np.int32), **vc))
     ms.meshing_remove_unreferenced_vertices()
     ms.meshing_remove_duplicate_vertices()
     ms.meshing_remove_duplicate_faces()
@@ -68,13 +66,8 @@ def clean(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None, *, settings: 
     keep_f = big[labels]
     colors_m = m.vertex_color_matrix()[:, :3] if colors is not None else None
     ms = pymeshlab.MeshSet()
-    ms.add_mesh(
-        pymeshlab.Mesh(
-            vertex_matrix=Vm,
-            face_matrix=Fm[keep_f],
-            v_color_matrix=None if colors_m is None else np.c_[colors_m, np.ones(len(Vm))],
-        )
-    )
+    vc = {} if colors_m is None else {"v_color_matrix": np.c_[colors_m, np.ones(len(Vm))]}
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=Vm, face_matrix=Fm[keep_f], **vc))
     ms.meshing_remove_unreferenced_vertices()
     ms.meshing_repair_non_manifold_edges(method="Remove Faces")
     ms.meshing_repair_non_manifold_vertices()

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
+import time
+
+log = logging.getLogger("kimono_pipeline.cli")
 
 
 def _body_args(p):
@@ -27,6 +31,7 @@ def _body(a) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="kimono-pipeline", description=__doc__)
     ap.add_argument("--verbose", action="store_true", help="print the traceback of an error")
+    ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     sub = ap.add_subparsers(dest="cmd", required=True)
 
     p = sub.add_parser("sizing", help="body measurements -> tailoring dimensions (cm)")
@@ -123,6 +128,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True)
 
     a = ap.parse_args(argv)
+    _progress_to_stderr(a.quiet)
     try:
         return _dispatch(a)
     except (ValueError, OSError) as exc:  # SizingError, ManifestError, FitError, ..., unreadable files
@@ -132,6 +138,59 @@ def main(argv=None) -> int:
             traceback.print_exc()
         print(f"kimono-pipeline {a.cmd}: error: {exc}", file=sys.stderr)
         return 2
+
+
+class _Elapsed(logging.Formatter):
+    def format(self, record):
+        return f"[{record.relativeCreated / 1000:6.1f} s] {record.getMessage()}"
+
+
+class _staged:
+    """A temporary directory beside ``out`` for a command of several steps; its files
+    move into ``out`` only when every step has succeeded, so a refused step leaves
+    nothing of the earlier ones (and an existing ``out`` keeps its files)."""
+
+    def __init__(self, out):
+        from pathlib import Path
+
+        self.out = Path(out)
+
+    def __enter__(self):
+        import tempfile
+        from pathlib import Path
+
+        self.out.parent.mkdir(parents=True, exist_ok=True)
+        self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.", suffix=".tmp", dir=self.out.parent))
+        return self.tmp
+
+    def __exit__(self, kind, exc, tb):
+        import os
+        import shutil
+
+        try:
+            if kind is None:
+                for src in sorted(p for p in self.tmp.rglob("*") if p.is_file()):
+                    dst = self.out / src.relative_to(self.tmp)
+                    dst.parent.mkdir(parents=True, exist_ok=True)
+                    os.replace(src, dst)
+        finally:
+            shutil.rmtree(self.tmp, ignore_errors=True)
+        return False
+
+
+def _progress_to_stderr(quiet: bool) -> None:
+    """Long stages log their steps (``kimono_pipeline.*`` loggers, INFO); the CLI
+    shows them on stderr, timed from the start, so stdout keeps only the result."""
+    root = logging.getLogger("kimono_pipeline")
+    root.handlers.clear()
+    if quiet:
+        root.setLevel(logging.WARNING)
+        return
+    h = logging.StreamHandler(sys.stderr)
+    h.setFormatter(_Elapsed())
+    root.addHandler(h)
+    root.setLevel(logging.INFO)
+    root.propagate = False
 
 
 def _dispatch(a) -> int:
@@ -162,8 +221,6 @@ def _dispatch(a) -> int:
         print(json.dumps(rep))
         return 0
     if a.cmd == "make-raw-scans":
-        import time
-
         from .synth import make_raw_scans
 
         t0 = time.perf_counter()
@@ -196,9 +253,11 @@ def _dispatch(a) -> int:
         from .clean import run as run_clean
         from .register import run
 
-        out = Path(a.out)
-        run_clean(a.scan, out / "clean.ply", out / "clean.json")
-        fig = run(a.scan, a.template, out / "registered.ply", out / "register.json", ply=out / "clean.ply")
+        with _staged(a.out) as out:
+            run_clean(a.scan, out / "clean.ply", out / "clean.json")
+            fig = run(
+                a.scan, a.template, out / "registered.ply", out / "register.json", ply=out / "clean.ply"
+            )
         print(json.dumps({k: fig[k] for k in ("unit", "fitness", "inlier_rmse_cm", "yaw_deg")}))
         return 0
     if a.cmd in ("correspond-scan", "process-scan"):
@@ -206,15 +265,18 @@ def _dispatch(a) -> int:
 
         from .correspond import run as run_correspond
 
-        out = Path(a.out)
-        registered = Path(a.registered) if a.cmd == "correspond-scan" else out / "registered.ply"
-        if a.cmd == "process-scan":
-            from .clean import run as run_clean
-            from .register import run as run_register
+        with _staged(a.out) as out:
+            registered = Path(a.registered) if a.cmd == "correspond-scan" else out / "registered.ply"
+            if a.cmd == "process-scan":
+                from .clean import run as run_clean
+                from .register import run as run_register
 
-            run_clean(a.scan, out / "clean.ply", out / "clean.json")
-            run_register(a.scan, a.template, registered, out / "register.json", ply=out / "clean.ply")
-        fig = run_correspond(registered, a.template, out / "corresponded.ply", out / "correspond.json")
+                log.info("process-scan: 1/3 clean %s", a.scan)
+                run_clean(a.scan, out / "clean.ply", out / "clean.json")
+                log.info("process-scan: 2/3 register")
+                run_register(a.scan, a.template, registered, out / "register.json", ply=out / "clean.ply")
+                log.info("process-scan: 3/3 correspond")
+            fig = run_correspond(registered, a.template, out / "corresponded.ply", out / "correspond.json")
         print(json.dumps({k: fig[k] for k in ("surface_distance_cm", "openings_used")}))
         return 0
     if a.cmd == "fit":
@@ -278,35 +340,38 @@ def _library_stages(a) -> int:
     from .manifest import load_config, load_manifest
 
     cfg = load_config(a.config)
-    out = Path(a.out)
     if a.cmd == "build-library":  # every input first: no stage output is written for a run that cannot end
         rows = load_manifest(cfg["manifest"])
         src = Path(a.corresponded)
         plys = {r["id"]: src / f"{r['id']}.ply" for r in rows}
-        measures = {r["id"]: out / "measure" / f"{r['id']}.json" for r in rows}
         for r in rows:
             for f in (plys[r["id"]], src / f"{r['id']}.json"):
                 if not f.is_file():
                     raise ValueError(f"{f}: missing: run correspond-scan for scan {r['id']} first")
-    fig = parts.run(cfg["template"], out / "parts.npz", out / "parts.json", parts=cfg["parts"])
-    if a.cmd == "build-parts":
-        print(json.dumps(fig["faces_per_part"]))
-        return 0
-    fig = edge_sets.run(
-        cfg["template"], out / "parts.npz", out / "edge_sets.npz", out / "edge_sets.json", parts=cfg["parts"]
-    )
-    if a.cmd == "build-edge-sets":
-        print(json.dumps(fig["parts"]))
-        return 0
-    for r in rows:
-        library.run_measure(
-            r["id"], r, plys[r["id"]], src / f"{r['id']}.json", cfg["template"], out / "edge_sets.npz",
-            measures[r["id"]], accept=cfg["library"]["accept"],
-        )  # fmt: skip
-    fig = library.run(
-        rows, cfg["base_scan"], plys, measures, cfg["template"], out / "parts.npz", out / "edge_sets.npz", out
-    )
-    print(json.dumps({"base": fig["base"], "targets": fig["targets"], "out": str(out / "library.npz")}))
+    with _staged(a.out) as out:
+        fig = parts.run(cfg["template"], out / "parts.npz", out / "parts.json", parts=cfg["parts"])
+        if a.cmd == "build-parts":
+            result = fig["faces_per_part"]
+        else:
+            fig = edge_sets.run(
+                cfg["template"], out / "parts.npz", out / "edge_sets.npz", out / "edge_sets.json",
+                parts=cfg["parts"],
+            )  # fmt: skip
+            result = fig["parts"]
+        if a.cmd == "build-library":
+            measures = {r["id"]: out / "measure" / f"{r['id']}.json" for r in rows}
+            for i, r in enumerate(rows):
+                log.info("build-library: measure %d/%d %s", i + 1, len(rows), r["id"])
+                library.run_measure(
+                    r["id"], r, plys[r["id"]], src / f"{r['id']}.json", cfg["template"],
+                    out / "edge_sets.npz", measures[r["id"]], accept=cfg["library"]["accept"],
+                )  # fmt: skip
+            fig = library.run(
+                rows, cfg["base_scan"], plys, measures, cfg["template"], out / "parts.npz",
+                out / "edge_sets.npz", out,
+            )  # fmt: skip
+            result = {"base": fig["base"], "targets": fig["targets"], "out": str(Path(a.out) / "library.npz")}
+    print(json.dumps(result))
     return 0
 
 

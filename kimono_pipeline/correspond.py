@@ -33,6 +33,8 @@ Units: cm, template frame, throughout (the input is ``register_scan``'s output).
 
 from __future__ import annotations
 
+import logging
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +42,8 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from .measure import vertex_components
+
+log = logging.getLogger(__name__)
 
 #: The openings used as landmarks (named by :func:`template_openings`).
 OPENINGS = ("hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R")
@@ -430,7 +434,13 @@ class Corresponder:
         for names, dist in zip((body, wanted, wanted), s.label_distance, strict=True):
             label = label_segments(X, self.openings, [*names, "skirt_top"], seg_a, seg_b, dist)
             segs = {n: (seg_a[label == i], seg_b[label == i]) for i, n in enumerate(names)}
-            names = [n for n in names if len(segs[n][0]) >= s.min_opening_segments]
+            found = [n for n in names if len(segs[n][0]) >= s.min_opening_segments]
+            if not found:
+                raise CorrespondError(
+                    f"no scan boundary lies along any of the openings {names} "
+                    "(a kimono has hem, fold and neckline)"
+                )
+            names = found
             idx = np.concatenate([self.openings[n] for n in names])
             for _ in range(s.affine_iterations):
                 q = np.concatenate([closest_on_segments(X[self.openings[n]], *segs[n]) for n in names])
@@ -472,7 +482,9 @@ class Corresponder:
         StWS = s.landmark_weight * (S.T @ S).tocsc()
         eye = sp.identity(n, format="csc")
         rest = None if self.uv is not None else self._rest(X)  # without UV: the affine start's shape
-        for ws, reject in zip(s.stiffness, s.reject, strict=True):
+        log.info("correspond: openings %s found; %d landmarks", ",".join(names), len(lm_idx))
+        t0 = time.perf_counter()
+        for level, (ws, reject) in enumerate(zip(s.stiffness, s.reject, strict=True)):
             # preconditioner of the level: the same system with the data blocks
             # replaced by the identity
             lu = splu((ws * self.L + eye + StWS).tocsc())
@@ -504,6 +516,10 @@ class Corresponder:
                     rest = self._part_rest(X)
                 rhs = ws * self._asap_rhs(X, *rest) + b + s.landmark_weight * (S.T @ landmarks(X, reject))
                 X = self._solve_blocks(ws, StWS, A, rhs, X, lu)
+            log.info(
+                "correspond: stiffness level %d/%d (%g) done, %d iterations, %.1f s",
+                level + 1, len(s.stiffness), ws, s.iterations, time.perf_counter() - t0,
+            )  # fmt: skip
         ans = scene.compute_closest_points(o3d.core.Tensor(X.astype(np.float32)))
         dist = np.linalg.norm(ans["points"].numpy() - X, axis=1)
         final = landmarks(X, s.label_distance[-1])
@@ -585,15 +601,12 @@ def run(registered_ply, template_dir, out_ply, out_json, **settings) -> dict:
     Raises :class:`CorrespondError` naming the file when an opening is missing
     or the fit stays far from the scan; nothing is written then.
     """
-    from pathlib import Path  # noqa: PLC0415
-
-    from .io import round_floats, write_json, write_ply  # noqa: PLC0415
+    from .io import load_template, round_floats, write_json, write_ply  # noqa: PLC0415
     from .manifest import load_ply  # noqa: PLC0415
 
     _, V, F = load_ply(registered_ply, CorrespondError)
-    with np.load(Path(template_dir) / "template.npz") as t:
-        TV, TF, fp, names = t["V"], t["F"], t["face_part"], [str(p) for p in t["part_names"]]
-        uv = t["uv_corners"]
+    t = load_template(template_dir)
+    TV, TF, fp, names, uv = t["V"], t["F"], t["face_part"], t["part_names"], t["uv_corners"]
     max_mean = settings.pop("max_surface_distance", 0.5)
     try:
         X, fig = correspond(TV, TF, fp, names, V, F, uv=uv, settings=CorrespondSettings(**settings))

@@ -297,7 +297,7 @@ class Fitter:
         for i, f in enumerate(self.body_fields):
             beyond = max(lo[i] - body[i], body[i] - hi[i], 0.0)
             if beyond > 0:
-                if beyond > self.settings.extrapolation_limit * hi[i]:
+                if beyond > self.settings.extrapolation_limit * hi[i] + 1e-9:  # the limit itself is in
                     raise FitError(
                         f"body measurement {f}={body[i]:g} cm is outside the library's scanned range "
                         f"[{lo[i]:g}, {hi[i]:g}] cm by more than "
@@ -389,10 +389,19 @@ def fit_body(fitter: Fitter, body: dict) -> tuple[dict, dict]:
     return fitter.fit({**body, "yuki": body.get("yuki") or target["yuki"]}, target), target
 
 
+#: Arrays of library.npz that fitting reads (:func:`kimono_pipeline.library.build_library`).
+LIBRARY_FIELDS = (
+    "base_V", "F", "uv_corners", "piece", "face_part", "part_names", "target_names", "target_offsets",
+    "dimension_names", "dimensions", "body_fields", "body_measurements",
+)  # fmt: skip
+
+
 def load_library(path) -> dict:
-    """The arrays of a library.npz, as a dict (cm)."""
-    with np.load(path) as z:
-        return {k: z[k] for k in z.files}
+    """The arrays of a library.npz, as a dict (cm); raises :class:`FitError` naming
+    the file for a missing, unreadable or incomplete one."""
+    from .io import load_npz  # noqa: PLC0415
+
+    return load_npz(path, "library", LIBRARY_FIELDS, FitError)
 
 
 def seam_crease(V, F, face_part, V_ref) -> dict:

@@ -9,6 +9,8 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import zipfile
+import zlib
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -147,6 +149,27 @@ def write_obj(
     write_text(path, "\n".join(lines) + "\n")
 
 
+def load_npz(path, what: str, fields=(), error=ValueError) -> dict:
+    """Every array of an .npz (no pickles), checked: a missing file, one that is no
+    intact .npz (truncated, another format) or that lacks one of ``fields``
+    raises ``error`` naming the file and what was expected, in one line."""
+    path = Path(path)
+    if not path.is_file():
+        raise error(f"{path}: {what} not found")
+    try:
+        if not zipfile.is_zipfile(path):
+            raise ValueError("not a zip archive: truncated or another format")
+        with np.load(path, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, EOFError, ValueError, zipfile.BadZipFile, zlib.error) as exc:
+        why = " ".join(str(exc).split())
+        raise error(f"{path}: cannot read the {what}: expected an intact .npz archive ({why})") from None
+    missing = [k for k in fields if k not in arrays]
+    if missing:
+        raise error(f"{path}: not a complete {what}: field(s) {missing} missing")
+    return arrays
+
+
 #: Arrays every template.npz carries (the virtual tailor writes them; a real
 #: template made in a CAD tool would have to carry the same).
 TEMPLATE_FIELDS = ("V", "F", "uv_corners", "face_part", "part_names", "dims_json", "info_json")
@@ -160,13 +183,7 @@ def load_template(template_dir) -> dict:
     Raises ValueError naming the file and the field that is missing.
     """
     path = Path(template_dir) / "template.npz"
-    if not path.is_file():
-        raise ValueError(f"{path}: template not found")
-    with np.load(path) as z:
-        missing = [k for k in TEMPLATE_FIELDS if k not in z.files]
-        if missing:
-            raise ValueError(f"{path}: field(s) {missing} missing; expected {list(TEMPLATE_FIELDS)}")
-        t = {k: z[k] for k in z.files}
+    t = load_npz(path, "template", TEMPLATE_FIELDS)
     t["part_names"] = [str(p) for p in t["part_names"]]
     t["dims"] = json.loads(str(t["dims_json"]))
     t["info"] = json.loads(str(t["info_json"]))

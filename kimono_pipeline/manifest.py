@@ -40,7 +40,7 @@ def load_manifest(path) -> list[dict]:
     if missing:
         raise ManifestError(f"{path}: header lacks column(s) {missing}; expected {schema['required']}")
     validator = jsonschema.Draft202012Validator(schema)
-    out, seen, bases = [], set(), 0
+    out, seen, bases, lines = [], set(), 0, []
     for i, row in enumerate(rows, start=2):  # line numbers: header is line 1
         rid = row.get("id") or f"line {i}"
         rec = dict(row)
@@ -60,9 +60,25 @@ def load_manifest(path) -> list[dict]:
         seen.add(rec["id"])
         bases += rec["role"] == "base"
         out.append(rec)
+        lines.append(i)
     if bases != 1:
         raise ManifestError(f"{path}: field 'role': expected exactly one 'base' row, found {bases}")
+    for i, rec in zip(lines, out, strict=True):  # each row's scan: <manifest dir>/<id>/
+        scan_dir = path.parent / rec["id"]
+        missing = [n for n in ("scan.ply", "meta.yaml") if not (scan_dir / n).is_file()]
+        if missing:
+            raise ManifestError(
+                f"{path}: row {i} (id {rec['id']}), field 'id': {', '.join(missing)} missing; "
+                f"expected {scan_dir}/scan.ply and {scan_dir}/meta.yaml"
+            )
     return out
+
+
+def _yaml_problem(exc) -> str:
+    """A YAML error in one line: what is wrong and where."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or " ".join(str(exc).split())
+    return f"{problem} (line {mark.line + 1}, column {mark.column + 1})" if mark else problem
 
 
 def validate_config(config: dict, path="config.yaml") -> dict:
@@ -91,8 +107,10 @@ def load_config(path) -> dict:
     try:
         with open(path, encoding="utf-8") as f:
             config = yaml.safe_load(f)
-    except (OSError, yaml.YAMLError) as exc:
-        raise ManifestError(f"{path}: cannot read config: {exc}") from None
+    except OSError as exc:
+        raise ManifestError(f"{path}: cannot read config: {exc.strerror or exc}") from None
+    except yaml.YAMLError as exc:
+        raise ManifestError(f"{path}: not valid YAML: {_yaml_problem(exc)}") from None
     if not isinstance(config, dict):
         raise ManifestError(f"{path}: expected a mapping at the top level")
     return validate_config(config, path)
@@ -100,15 +118,17 @@ def load_config(path) -> dict:
 
 def load_meta(scan_dir) -> dict:
     """meta.yaml of a scan directory, checked for the fields the pipeline reads."""
+    if not Path(scan_dir).is_dir():
+        raise ManifestError(f"{scan_dir}: scan directory not found (expected scan.ply and meta.yaml in it)")
     path = Path(scan_dir) / "meta.yaml"
     if not path.is_file():
         raise ManifestError(f"{path}: meta.yaml not found")
     try:
         meta = yaml.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as exc:
-        raise ManifestError(f"{path}: not valid YAML: {exc}") from None
+        raise ManifestError(f"{path}: not valid YAML: {_yaml_problem(exc)}") from None
     if not isinstance(meta, dict):
-        raise ManifestError(f"{path}: expected a mapping")
+        raise ManifestError(f"{path}: expected a mapping of fields such as 'units' (mm, cm or m)")
     units = meta.get("units")
     if units is not None and units not in ("mm", "cm", "m"):
         raise ManifestError(f"{path}: field 'units': expected 'mm', 'cm' or 'm', got {units!r}")
@@ -129,7 +149,8 @@ def load_ply(ply, error=None):
     try:
         mesh = trimesh.load(ply, process=False, force="mesh")
     except Exception as exc:  # trimesh raises many types on broken files
-        raise error(f"{ply}: cannot read PLY ({exc})") from None
+        why = " ".join(str(exc).split())
+        raise error(f"{ply}: cannot read PLY ({why}); expected a complete PLY mesh") from None
     V = np.asarray(mesh.vertices, float)
     F = np.asarray(mesh.faces, np.int64)
     if len(V) == 0 or len(F) == 0:
@@ -139,11 +160,38 @@ def load_ply(ply, error=None):
     return mesh, V, F
 
 
+def check_units(V, meta: dict, meta_path) -> None:
+    """A scan's size must be a worn kimono's in the unit of its meta.yaml (or,
+    without ``units``, in one of mm, cm, m); raises :class:`ManifestError`
+    naming the field ``units`` otherwise."""
+    import numpy as np  # noqa: PLC0415
+
+    from .register import DIAGONAL_CM, UNIT_TO_CM  # noqa: PLC0415
+
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    lo, hi = DIAGONAL_CM
+    fits = [u for u, f in UNIT_TO_CM.items() if lo <= diag * f <= hi]
+    units = meta.get("units")
+    if units is None:
+        if not fits:
+            raise ManifestError(
+                f"{meta_path}: field 'units' missing and the scan ({diag:g} file units across) is no "
+                f"worn kimono in mm, cm or m (expected {lo:g}-{hi:g} cm across); add units: mm, cm or m"
+            )
+    elif units not in fits:
+        hint = f"; in {fits[0]!r} it would be {diag * UNIT_TO_CM[fits[0]]:.0f} cm" if fits else ""
+        raise ManifestError(
+            f"{meta_path}: field 'units': in {units!r} the scan is {diag * UNIT_TO_CM[units]:.4g} cm "
+            f"across (bounding-box diagonal), expected {lo:g}-{hi:g} cm for a worn kimono{hint}"
+        )
+
+
 def load_scan(scan_dir, ply=None):
     """Vertices, faces, colours and meta of a scan directory, checked.
 
     Raises :class:`ManifestError` naming the file for
-    a missing, empty, truncated or non-finite scan.
+    a missing, empty, truncated or non-finite scan, or one whose size does not
+    fit the unit of its meta.yaml.
     """
     import numpy as np  # noqa: PLC0415
 
@@ -151,6 +199,7 @@ def load_scan(scan_dir, ply=None):
     meta = load_meta(scan_dir)
     ply = Path(ply) if ply is not None else scan_dir / "scan.ply"
     mesh, V, F = load_ply(ply)
+    check_units(V, meta, scan_dir / "meta.yaml")
     colors = None
     if getattr(mesh.visual, "kind", None) == "vertex":
         colors = np.asarray(mesh.visual.vertex_colors)[:, :3]

@@ -156,16 +156,17 @@ def run(scan_dir, template_dir, out_ply, out_json, *, ply=None, **settings) -> d
     the unit still comes from ``scan_dir/meta.yaml``)."""
     from pathlib import Path  # noqa: PLC0415
 
-    from .io import round_floats, write_json, write_ply  # noqa: PLC0415
+    from .io import load_template, round_floats, write_json, write_ply  # noqa: PLC0415
     from .manifest import load_scan  # noqa: PLC0415
 
     V, F, colors, meta = load_scan(scan_dir, ply)
-    with np.load(Path(template_dir) / "template.npz") as t:
-        TV, TF = t["V"], t["F"]
+    t = load_template(template_dir)
+    TV, TF = t["V"], t["F"]
     try:
         r = register(V, meta.get("units"), TV, TF, settings=RegisterSettings(**settings))
     except RegistrationError as exc:
-        raise RegistrationError(f"{ply or Path(scan_dir) / 'scan.ply'}: {exc}") from None
+        cleaned = f" (cleaned: {ply})" if ply is not None else ""
+        raise RegistrationError(f"{Path(scan_dir) / 'scan.ply'}{cleaned}: {exc}") from None
     # rounded: open3d's parallel sums differ in the last bits from run to run
     M = np.round(r["matrix"], 9)
     Vt = V @ M[:3, :3].T + M[:3, 3]

@@ -46,7 +46,9 @@ def run(scan_dir, out_json) -> dict:
     scan_dir = Path(scan_dir)
     V, F, _, meta = load_scan(scan_dir)
     ply = scan_dir / "scan.ply"
-    unit = meta.get("units", "mm")
+    from .register import detect_unit  # noqa: PLC0415
+
+    unit = meta.get("units") or detect_unit(V)  # as registration reads it
     summary = {"id": meta.get("id", scan_dir.name), "unit_in": unit, **summarize_scan(V, F, unit)}
     summary["sha256"] = hashlib.sha256(ply.read_bytes()).hexdigest()
     write_json(out_json, summary)

@@ -8,6 +8,7 @@ Units: scans in mm (meta.yaml says so), truth and template in cm.
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,8 @@ from .garment import Kimono, build_kimono, make_spec
 from .io import write_json, write_npy, write_npz, write_obj, write_ply, write_text
 from .scanner import ScannerSettings, scan
 from .sizing import tailoring_dimensions
+
+log = logging.getLogger(__name__)
 
 #: The base body (JIS 9AR standard) and the ten targets of the shipped library.
 BASE = {"id": "base_9AR", "height": 158.0, "bust": 83.0, "waist": 64.0, "hip": 91.0, "yuki": 65.0}
@@ -176,9 +179,11 @@ def make_raw_scans(out) -> list[dict]:
     write_template(out / "template", base)
     rows = []
     report = []
-    for i, body in enumerate([BASE, *TARGETS]):
+    bodies = [BASE, *TARGETS]
+    for i, body in enumerate(bodies):
         role = "base" if i == 0 else "target"
         seed = 1000 + i
+        log.info("make-raw-scans: scan %d/%d %s", i + 1, len(bodies), body["id"])
         rep = run_synth(body, seed=seed, out=out / body["id"], spec=spec, scan_id=body["id"])
         report.append(rep)
         rows.append(

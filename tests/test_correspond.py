@@ -179,7 +179,8 @@ def test_cli_process_scan_fails_cleanly_without_meta(tmp_path):
         text=True,
     )
     assert p.returncode == 2
-    assert "meta.yaml not found" in p.stderr and len(p.stderr.strip().splitlines()) == 1
+    # progress lines may come first; the error is the one last line
+    assert "meta.yaml not found" in p.stderr.strip().splitlines()[-1] and "Traceback" not in p.stderr
     assert not (tmp_path / "o" / "corresponded.ply").exists()
 
 
