@@ -1,7 +1,8 @@
 # Set-up and the two entry points. `make run` and `make test` work on a fresh
 # machine: they install the apt packages open3d needs, make .venv and install the
 # pinned packages (requirements.lock) and this package. The tests also need
-# Node.js for the Khronos glTF validator (tests/js, pinned by its package-lock).
+# Node.js for the Khronos glTF validator and playwright-core (tests/js, pinned by its
+# package-lock), and Debian's chromium for the browser tests.
 PY ?= python3
 VENV := .venv
 APT_PACKAGES := libusb-1.0-0 libgomp1
@@ -23,11 +24,15 @@ $(VENV)/.installed: requirements.lock pyproject.toml
 	$(VENV)/bin/pip install -q --no-deps -e .
 	touch $@
 
+# the browser tests drive Debian's chromium with playwright-core (no browser download)
 $(JS)/node_modules/.installed: $(JS)/package.json $(JS)/package-lock.json
-	@command -v npm >/dev/null 2>&1 || { \
-	  echo "installing apt packages: nodejs npm"; \
+	@missing=""; command -v npm >/dev/null 2>&1 || missing="nodejs npm"; \
+	[ -x /usr/bin/chromium ] || missing="$$missing chromium"; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing apt packages: $$missing"; \
 	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
-	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq nodejs npm; }
+	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq $$missing; \
+	fi
 	npm ci --prefix $(JS) --no-audit --no-fund --loglevel=error
 	touch $@
 

@@ -11,6 +11,7 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/scans.smk"
 include: "workflow/rules/library.smk"
 include: "workflow/rules/bodies.smk"
+include: "workflow/rules/report.smk"
 
 
 rule all:
@@ -21,3 +22,4 @@ rule all:
         expand("results/fit_body/{body}/fit.json", body=BODY_NAMES),
         expand("results/correct_texture/{body}/metrics.json", body=BODY_NAMES),
         expand("results/render_texture/{body}", body=BODY_NAMES),
+        "results/report/index.html",

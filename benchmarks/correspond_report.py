@@ -91,6 +91,15 @@ def main():
         f" p95 {r[:, 1].mean():.2f} (worst {r[:, 1].max():.2f}), surface {r[:, 2].mean():.2f} mm,"
         f" dims mean {r[:, 3].mean():.2f}%, max {r[:, 4].max():.2f}%; time median {np.median(times):.1f} s"
     )
+    for name, value in (
+        ("correspondence_mean_mm", r[:, 0].mean()),
+        ("correspondence_p95_mm", r[:, 1].mean()),
+        ("surface_mean_mm", r[:, 2].mean()),
+        ("dims_mean_pct", r[:, 3].mean()),
+        ("dims_max_pct", r[:, 4].max()),
+        ("correspond_s_median", np.median(times)),
+    ):
+        print(f"{name}: {value:.2f}")
 
 
 def nricp(TV, TF, V, F, true, edges, true_dims, own_s, own_e, own_rel):

@@ -150,7 +150,8 @@ def main() -> None:
         for n in names:
             m = np.mean([row[n][0] for row in rs])
             p95 = np.mean([row[n][1] for row in rs])
-            print(f"{group.lower()}_{n.replace(' ', '_')}_mean_mm: {m:.2f}  p95_mm: {p95:.2f}")
+            key = f"{group.lower()}_{n.replace(' ', '_')}"
+            print(f"{key}_mean_mm: {m:.2f}\n{key}_p95_mm: {p95:.2f}")
 
 
 if __name__ == "__main__":

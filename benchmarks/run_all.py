@@ -43,7 +43,14 @@ def figures(text: str) -> dict:
 def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
-        for name in ("Snakefile", "config.yaml", "workflow", "kimono_pipeline", "raw_scans"):
+        for name in (
+            "Snakefile",
+            "config.yaml",
+            "workflow",
+            "kimono_pipeline",
+            "raw_scans",
+            "benchmarks/figures",
+        ):
             src = ROOT / name
             if src.is_dir():
                 shutil.copytree(src, work / name, ignore=shutil.ignore_patterns("__pycache__"))

@@ -116,11 +116,15 @@ def main() -> None:
             stretch = np.mean([x[m]["stretch_dev_p95"] for x in rs])
             shear = np.mean([x[m]["shear_deg_p95"] for x in rs])
             flips = max(x[m]["flipped"] for x in rs)
-            print(
-                f"{group.lower()}_{m}: uv_mean_cm {uv_mean:.2f} uv_p95_cm {uv_p95:.2f}"
-                f" jump_err_max_cm {jump:.2f}"
-                f" stretch_p95_pct {100 * stretch:.2f} shear_p95_deg {shear:.2f} flips_max {flips}"
-            )
+            for name, value in (
+                ("uv_mean_cm", f"{uv_mean:.2f}"),
+                ("uv_p95_cm", f"{uv_p95:.2f}"),
+                ("jump_err_max_cm", f"{jump:.2f}"),
+                ("stretch_p95_pct", f"{100 * stretch:.2f}"),
+                ("shear_p95_deg", f"{shear:.2f}"),
+                ("flips_max", f"{flips}"),
+            ):
+                print(f"{group.lower()}_{m}_{name}: {value}")
     for m in ("global", "local"):
         print(f"texture_{m}_ms_median: {np.median([v[m]['ms'] for v in rows.values()]):.1f}")
 

@@ -127,6 +127,11 @@ def main(argv=None) -> int:
     p.add_argument("--config", default="config.yaml")
     p.add_argument("--out", required=True)
 
+    p = sub.add_parser("report", help="the run's report page results/report/index.html (self-contained)")
+    p.add_argument("--results", default="results", help="a results directory laid out by the workflow")
+    p.add_argument("--figures", default="benchmarks/figures", help="benchmark figure JSONs to show")
+    p.add_argument("--out", default="results/report/index.html")
+
     a = ap.parse_args(argv)
     _progress_to_stderr(a.quiet)
     try:
@@ -325,6 +330,12 @@ def _dispatch(a) -> int:
         return 0
     if a.cmd in ("build-parts", "build-edge-sets", "build-library"):
         return _library_stages(a)
+    if a.cmd == "report":
+        from .report import inputs_from_results, run
+
+        size = run(out_html=a.out, **inputs_from_results(a.results, a.figures))
+        print(json.dumps({"out": a.out, "bytes": size}))
+        return 0
     if a.cmd == "summarize-scan":
         from .summary import run
 

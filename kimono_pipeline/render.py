@@ -151,8 +151,9 @@ def run(fitted_ply, uv_npy, library_npz, out_dir, *, px_per_cm: float, patterns)
     (the corrected UV), for every pattern; and the parts laid on the bolt.
 
     Writes ``<pattern>_<before|after>_<front|back>.png`` and
-    ``bolt_<pattern>_<before|after>.png`` into ``out_dir`` (built beside it and
-    renamed into place, so a failure leaves no half-written folder).
+    ``bolt_<pattern>_<before|after>.png`` (the bolt's length left to right) into
+    ``out_dir`` (built beside it and renamed into place, so a failure leaves no
+    half-written folder).
     """
     import os  # noqa: PLC0415
     import shutil  # noqa: PLC0415
@@ -179,7 +180,8 @@ def run(fitted_ply, uv_npy, library_npz, out_dir, *, px_per_cm: float, patterns)
         width, length = float(np.ceil(uv[..., 0].max() + 1.0)), float(np.ceil(uv[..., 1].max() + 2.0))
         layouts = bolt_layout(F, uv, patterns, bolt_width=width, length=length, px_per_cm=LAYOUT_PX)
         for pattern, im in layouts.items():
-            images[f"bolt_{pattern}_{when}.png"] = im
+            # drawn as a cutting layout is: the bolt unrolled left to right
+            images[f"bolt_{pattern}_{when}.png"] = np.ascontiguousarray(np.rot90(im, k=-1))
             scale[f"bolt_{pattern}_{when}.png"] = LAYOUT_PX
     out = Path(out_dir)
     tmp = out.with_name(f".{out.name}.tmp")

@@ -19,7 +19,14 @@ SNAKEMAKE = [sys.executable, "-m", "snakemake"]
 @pytest.fixture(scope="module")
 def work(tmp_path_factory):
     w = tmp_path_factory.mktemp("wf")
-    for name in ("Snakefile", "config.yaml", "workflow", "kimono_pipeline", "raw_scans"):
+    for name in (
+        "Snakefile",
+        "config.yaml",
+        "workflow",
+        "kimono_pipeline",
+        "raw_scans",
+        "benchmarks/figures",
+    ):
         src = ROOT / name
         (shutil.copytree if src.is_dir() else shutil.copy)(src, w / name)
     return w
@@ -178,6 +185,92 @@ def test_every_body_gets_corrected_uv_textured_files_and_renders(work):
     assert r.returncode == 0, r.stdout
 
 
+def _png_size(data: bytes) -> tuple:
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
+
+
+def test_report_page_shows_every_stage_s_figures_and_images(work):
+    import base64
+    import csv
+    import html
+
+    import yaml
+
+    page = (work / "results/report/index.html").read_text()
+    cfg = yaml.safe_load((work / "config.yaml").read_text())
+    bodies = [b["name"] for b in cfg["bodies"]]
+    with open(work / "raw_scans/manifest.tsv") as f:
+        scans = [r["id"] for r in csv.DictReader(f, delimiter="\t")]
+    cells = [html.unescape(c) for c in re.findall(r"<td[^>]*>(.*?)</td>", page)]
+    for sid in scans:  # a row in the scan table, the stage table and the library table
+        assert cells.count(sid) == 3, sid
+    with open(work / "results/library/dimensions.csv") as f:
+        for row in csv.reader(f):
+            if row[0] != "shape":
+                i = cells.index(row[0], cells.index(scans[-1], cells.index(scans[-1]) + 1) + 1)
+                assert cells[i : i + len(row)] == row
+    for b in bodies:  # the published table, row by row, as fit.json has it
+        fit = json.loads((work / f"results/fit_body/{b}/fit.json").read_text())
+        section = page[page.index(f"<h2 id=body-{b}>") :]
+        section = section[: section.index("<h2", 4)]
+        sec_cells = [html.unescape(c) for c in re.findall(r"<td[^>]*>(.*?)</td>", section)]
+        for dim, d in fit["dimensions"].items():
+            i = sec_cells.index(dim)
+            assert float(sec_cells[i + 1]) == pytest.approx(d["target_cm"], abs=0.006)
+            assert float(sec_cells[i + 2]) == pytest.approx(d["achieved_cm"], abs=0.006)
+            assert float(sec_cells[i + 3].rstrip(" %")) == pytest.approx(100 * d["rel_error"], abs=6e-4)
+            assert float(sec_cells[i + 4].rstrip(" %")) == pytest.approx(100 * d["base_rel_error"], abs=6e-3)
+        met = json.loads((work / f"results/correct_texture/{b}/metrics.json").read_text())
+        i = sec_cells.index("global (written)")
+        assert float(sec_cells[i + 2]) == pytest.approx(met["global"]["shear_deg_p95"], abs=6e-4)
+        # every render and both layouts, embedded byte for byte
+        images = re.findall(r'<img alt="([^"]+)" src="data:image/png;base64,([^"]+)"', section)
+        assert len(images) == 10
+        for alt, data in images:
+            png = work / f"results/render_texture/{b}" / (alt.replace(" ", "_") + ".png")
+            assert base64.b64decode(data) == png.read_bytes(), (b, alt)
+    # bolt layouts lie along the page: the bolt is longer than it is wide
+    w, h = _png_size((work / "results/render_texture/S/bolt_check_after.png").read_bytes())
+    assert w > 20 * h
+    figures = sorted((work / "benchmarks/figures").glob("*.json"))
+    assert len(figures) == 4
+    for f in figures:
+        rec = json.loads(f.read_text())
+        assert f"<code>{html.escape(rec['command'])}</code>" in page
+
+
+def test_report_page_in_a_headless_browser(work, tmp_path):
+    shot = tmp_path / "report.png"
+    r = subprocess.run(
+        ["node", "check_page.mjs", (work / "results/report/index.html").as_uri(), str(shot)],
+        cwd=ROOT / "tests/js", capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stdout + r.stderr
+    seen = json.loads(r.stdout)
+    assert seen["errors"] == [] and seen["broken"] == 0
+    assert seen["headings"] == [
+        "Scans", "Library", *(f"Body {b}" for b in ("petite", "S", "M_standard", "L", "LL", "tall")),
+        "Truth comparisons and benchmarks",
+    ]  # fmt: skip
+    # every image decoded at its own size: the 8 renders of each body are ~400 px wide
+    assert len(seen["images"]) == 60
+    assert all(i["w"] > 300 for i in seen["images"] if not i["alt"].startswith("bolt"))
+    assert _png_size(shot.read_bytes())[1] == seen["height"]
+    shutil.copy(shot, work / "results/report/screenshot.png")
+
+
+def test_snakemake_report_holds_the_flagged_outputs_with_captions(work):
+    r = subprocess.run(SNAKEMAKE + ["--report", "report.html"], cwd=work, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr[-3000:]
+    text = (work / "report.html").read_text()
+    for category in ("1. Report page", "2. Scans", "3. Library", "4. Bodies", "5. Renders"):
+        assert category in text
+    assert "Bolt grain on the fitted kimono of body" in text  # a caption, rendered per body
+    for name in ("asanoha_after_front.png", "bolt_check_after.png", "dimensions.csv", "library.glb"):
+        assert name in text
+
+
 def _dry_run_jobs(work) -> set:
     r = subprocess.run(SNAKEMAKE + ["--cores", "2", "-n"], cwd=work, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-3000:]
@@ -228,7 +321,7 @@ def test_adding_a_scanned_size_reruns_only_its_jobs_and_the_library(work, extra_
     # the library and the scan table are built from every scan, and every body is
     # fitted again on the new library; the parts, the edge sets, the other scans and
     # the bodies' sizing do not change
-    expected |= {("build_library", ""), ("summarize_scans", ""), ("all", "")}
+    expected |= {("build_library", ""), ("summarize_scans", ""), ("build_report", ""), ("all", "")}
     for rule in ("fit_body", "correct_texture", "render_texture"):
         expected |= {(rule, f"body={b}") for b in ("petite", "S", "M_standard", "L", "LL", "tall")}
     assert _dry_run_jobs(work) == expected
@@ -253,7 +346,7 @@ def test_regenerating_on_one_core_is_byte_identical(work):
     outputs = ["results/library", "results/build_parts", "results/build_edge_sets", "results/measure_scan"]
     for rule in ("fit_body", "correct_texture", "render_texture"):
         outputs += [f"results/{rule}/{b}" for b in ("petite", "S", "M_standard", "L", "LL", "tall")]
-    outputs += ["results/correspond_scan", "results/register_scan", "results/clean_scan"]
+    outputs += ["results/correspond_scan", "results/register_scan", "results/clean_scan", "results/report"]
 
     def snapshot():
         return {

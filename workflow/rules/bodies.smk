@@ -22,7 +22,13 @@ rule fit_body:
     output:
         ply="results/fit_body/{body}/kimono.ply",
         glb="results/fit_body/{body}/kimono.glb",
-        figures="results/fit_body/{body}/fit.json",
+        figures=report(
+            "results/fit_body/{body}/fit.json",
+            caption="../report/fit.rst",
+            category="4. Bodies",
+            subcategory="{body}",
+            labels={"body": "{body}", "file": "fit.json"},
+        ),
     log:
         "logs/fit_body/{body}.log",
     benchmark:
@@ -51,7 +57,13 @@ rule correct_texture:
         png="results/correct_texture/{body}/bolt.png",
         glb="results/correct_texture/{body}/kimono.glb",
         uv="results/correct_texture/{body}/uv_corners.npy",
-        figures="results/correct_texture/{body}/metrics.json",
+        figures=report(
+            "results/correct_texture/{body}/metrics.json",
+            caption="../report/metrics.rst",
+            category="4. Bodies",
+            subcategory="{body}",
+            labels={"body": "{body}", "file": "metrics.json"},
+        ),
     log:
         "logs/correct_texture/{body}.log",
     benchmark:
@@ -75,7 +87,14 @@ rule render_texture:
         library="results/library/library.npz",
         code=PACKAGE,
     output:
-        directory("results/render_texture/{body}"),
+        report(
+            directory("results/render_texture/{body}"),
+            patterns=["{name}.png"],
+            caption="../report/renders.rst",
+            category="5. Renders",
+            subcategory="{body}",
+            labels={"body": "{body}", "image": "{name}"},
+        ),
     log:
         "logs/render_texture/{body}.log",
     benchmark:

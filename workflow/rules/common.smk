@@ -17,7 +17,18 @@ if config["base_scan"] not in SCAN_IDS:
 BODY_NAMES = [b["name"] for b in config["bodies"]]
 RAW = str(Path(config["manifest"]).parent)
 # the package's own sources are inputs, so code changes rerun what they affect
+# figures the benchmark scripts measured against ground truth (benchmarks/save_figures.py);
+# committed files, so the report never runs minutes of benchmarks nor reads truth itself.
+# A fixed list; one not measured yet (a first run_all) is left out of the report.
+FIGURE_JSONS = [
+    f
+    for f in (f"benchmarks/figures/{n}.json" for n in ("run_all", "correspond", "fit", "texture"))
+    if Path(workflow.basedir, f).exists()
+]
 PACKAGE = sorted(str(p) for p in Path(workflow.basedir, "kimono_pipeline").glob("*.py"))
+
+
+report: "../report/workflow.rst"
 
 
 wildcard_constraints:

@@ -68,8 +68,14 @@ rule build_library:
         code=PACKAGE,
     output:
         npz="results/library/library.npz",
-        glb="results/library/library.glb",
-        csv="results/library/dimensions.csv",
+        glb=report(
+            "results/library/library.glb", caption="../report/library_glb.rst", category="3. Library"
+        ),
+        csv=report(
+            "results/library/dimensions.csv",
+            caption="../report/dimensions.rst",
+            category="3. Library",
+        ),
         figures="results/library/library.json",
     log:
         "logs/build_library/library.log",

@@ -20,7 +20,11 @@ rule summarize_scans:
         manifest=config["manifest"],
         code=PACKAGE,
     output:
-        "results/summarize_scans/summary.tsv",
+        report(
+            "results/summarize_scans/summary.tsv",
+            caption="../report/summary.rst",
+            category="2. Scans",
+        ),
     log:
         "logs/summarize_scans/summary.log",
     benchmark:
