@@ -8,8 +8,10 @@ VENV := .venv
 APT_PACKAGES := libusb-1.0-0 libgomp1
 
 JS := tests/js
+WEB := kimono_pipeline/web
+PORT ?= 8765
 
-.PHONY: setup setup-test run test lint raw-scans clean
+.PHONY: setup setup-test setup-web run serve test lint raw-scans clean
 
 $(VENV)/.installed: requirements.lock pyproject.toml
 	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
@@ -36,12 +38,27 @@ $(JS)/node_modules/.installed: $(JS)/package.json $(JS)/package-lock.json
 	npm ci --prefix $(JS) --no-audit --no-fund --loglevel=error
 	touch $@
 
+# three.js for the pages of `kimono-pipeline serve`, served from here (no internet needed)
+$(WEB)/node_modules/.installed: $(WEB)/package.json $(WEB)/package-lock.json
+	@command -v npm >/dev/null 2>&1 || { \
+	  echo "installing apt packages: nodejs npm"; \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq nodejs npm; }
+	npm ci --prefix $(WEB) --no-audit --no-fund --loglevel=error
+	touch $@
+
 setup: $(VENV)/.installed
 
-setup-test: setup $(JS)/node_modules/.installed
+setup-web: $(WEB)/node_modules/.installed
+
+setup-test: setup setup-web $(JS)/node_modules/.installed
 
 run: setup
 	$(VENV)/bin/snakemake --cores 2
+
+# the try-on page on http://127.0.0.1:$(PORT)/ (after the main job has built the library)
+serve: run setup-web
+	$(VENV)/bin/kimono-pipeline serve --library results/library/library.npz --port $(PORT)
 
 test: setup-test
 	$(VENV)/bin/ruff check kimono_pipeline tests workflow/scripts

@@ -30,6 +30,7 @@ SCRIPTS = {
     "correspond": ("correspond_report.py", [], "scan processing against the scanner's truth (issue 3)"),
     "fit": ("fit_report.py", [], "fitting against the virtual tailor's garments (issue 5)"),
     "texture": ("texture_report.py", [], "UV correction against the true UVs (issue 6)"),
+    "serve": ("serve_latency.py", [], "try-on latency in headless chromium (issue 8)"),
 }
 FIGURE = re.compile(r"^\s*([A-Za-z_][\w]*): (-?[\d.]+)\b", flags=re.M)
 

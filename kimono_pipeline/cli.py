@@ -132,6 +132,13 @@ def main(argv=None) -> int:
     p.add_argument("--figures", default="benchmarks/figures", help="benchmark figure JSONs to show")
     p.add_argument("--out", default="results/report/index.html")
 
+    p = sub.add_parser("serve", help="try-on and library pages in the browser (loopback web server)")
+    p.add_argument("--library", default="results/library/library.npz")
+    p.add_argument("--config", default="config.yaml", help="its template, parts, fit, sizing, texture")
+    p.add_argument("--host", default="127.0.0.1", help="loopback by default")
+    p.add_argument("--port", type=int, default=8765)
+    p.add_argument("--three", default=None, help="three.js npm package directory (default: web/node_modules)")
+
     a = ap.parse_args(argv)
     _progress_to_stderr(a.quiet)
     try:
@@ -335,6 +342,12 @@ def _dispatch(a) -> int:
 
         size = run(out_html=a.out, **inputs_from_results(a.results, a.figures))
         print(json.dumps({"out": a.out, "bytes": size}))
+        return 0
+    if a.cmd == "serve":
+        from .manifest import load_config
+        from .serve import run
+
+        run(a.library, load_config(a.config), host=a.host, port=a.port, three_dir=a.three)
         return 0
     if a.cmd == "summarize-scan":
         from .summary import run

@@ -234,7 +234,8 @@ def test_report_page_shows_every_stage_s_figures_and_images(work):
     w, h = _png_size((work / "results/render_texture/S/bolt_check_after.png").read_bytes())
     assert w > 20 * h
     figures = sorted((work / "benchmarks/figures").glob("*.json"))
-    assert len(figures) == 4
+    assert [f.name for f in figures] == sorted(p.name for p in (ROOT / "benchmarks/figures").glob("*.json"))
+    assert len(figures) >= 4
     for f in figures:
         rec = json.loads(f.read_text())
         assert f"<code>{html.escape(rec['command'])}</code>" in page

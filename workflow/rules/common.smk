@@ -22,7 +22,7 @@ RAW = str(Path(config["manifest"]).parent)
 # A fixed list; one not measured yet (a first run_all) is left out of the report.
 FIGURE_JSONS = [
     f
-    for f in (f"benchmarks/figures/{n}.json" for n in ("run_all", "correspond", "fit", "texture"))
+    for f in (f"benchmarks/figures/{n}.json" for n in ("run_all", "correspond", "fit", "texture", "serve"))
     if Path(workflow.basedir, f).exists()
 ]
 PACKAGE = sorted(str(p) for p in Path(workflow.basedir, "kimono_pipeline").glob("*.py"))
