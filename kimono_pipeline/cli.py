@@ -59,6 +59,11 @@ def main(argv=None) -> int:
     p.add_argument("--scan", required=True)
     p.add_argument("--out", required=True)
 
+    p = sub.add_parser("summarize-scans", help="per-scan summary JSONs -> summary.tsv in manifest order")
+    p.add_argument("--config", default="config.yaml", help="its manifest gives the scans")
+    p.add_argument("--summaries", default="results/summarize_scan", help="directory of <id>.json")
+    p.add_argument("--out", required=True)
+
     p = sub.add_parser("clean-scan", help="remove duplicates, mannequin parts, fragments")
     p.add_argument("--scan", required=True, help="scan directory (scan.ply, meta.yaml)")
     p.add_argument("--out", required=True, help="writes clean.ply and clean.json")
@@ -89,6 +94,13 @@ def main(argv=None) -> int:
         p = sub.add_parser(name, help=text)
         p.add_argument("--config", default="config.yaml", help="its template and parts: are used")
         p.add_argument("--out", required=True)
+
+    p = sub.add_parser("measure-scan", help="one corresponded scan -> its dimensions (cm), accepted or not")
+    p.add_argument("--config", default="config.yaml", help="manifest, template and library.accept")
+    p.add_argument("--id", required=True, help="the scan's manifest id")
+    p.add_argument("--corresponded", default="results/correspond_scan", help="directory of <id>.ply/.json")
+    p.add_argument("--edge-sets", default="results/build_edge_sets/edge_sets.npz")
+    p.add_argument("--out", required=True, help="the measure JSON")
 
     p = sub.add_parser(
         "build-library", help="corresponded scans -> library.npz, library.glb, dimensions.csv (cm; glb in m)"
@@ -130,6 +142,7 @@ def main(argv=None) -> int:
     p = sub.add_parser("report", help="the run's report page results/report/index.html (self-contained)")
     p.add_argument("--results", default="results", help="a results directory laid out by the workflow")
     p.add_argument("--figures", default="benchmarks/figures", help="benchmark figure JSONs to show")
+    p.add_argument("--config", default="config.yaml", help="its bodies, in this order")
     p.add_argument("--out", default="results/report/index.html")
 
     p = sub.add_parser("serve", help="try-on and library pages in the browser (loopback web server)")
@@ -338,9 +351,11 @@ def _dispatch(a) -> int:
     if a.cmd in ("build-parts", "build-edge-sets", "build-library"):
         return _library_stages(a)
     if a.cmd == "report":
+        from .manifest import load_config
         from .report import inputs_from_results, run
 
-        size = run(out_html=a.out, **inputs_from_results(a.results, a.figures))
+        names = [b["name"] for b in load_config(a.config)["bodies"]]
+        size = run(out_html=a.out, **inputs_from_results(a.results, a.figures, names))
         print(json.dumps({"out": a.out, "bytes": size}))
         return 0
     if a.cmd == "serve":
@@ -348,6 +363,34 @@ def _dispatch(a) -> int:
         from .serve import run
 
         run(a.library, load_config(a.config), host=a.host, port=a.port, three_dir=a.three)
+        return 0
+    if a.cmd in ("summarize-scans", "measure-scan"):
+        from pathlib import Path
+
+        from .manifest import load_config, load_manifest
+
+        cfg = load_config(a.config)
+        rows = load_manifest(cfg["manifest"])
+        if a.cmd == "summarize-scans":
+            from .summary import run_table
+
+            jsons = [Path(a.summaries) / f"{r['id']}.json" for r in rows]
+            missing = [str(j) for j in jsons if not j.is_file()]
+            if missing:
+                raise ValueError(f"{missing[0]}: missing: run summarize-scan for every manifest row first")
+            print(json.dumps({"scans": run_table(jsons, cfg["manifest"], a.out), "out": a.out}))
+            return 0
+        from .library import run_measure
+
+        row = next((r for r in rows if r["id"] == a.id), None)
+        if row is None:
+            raise ValueError(f"--id: {a.id!r} is not an id of {cfg['manifest']}")
+        src = Path(a.corresponded)
+        fig = run_measure(
+            a.id, row, src / f"{a.id}.ply", src / f"{a.id}.json", cfg["template"], a.edge_sets, a.out,
+            accept=cfg["library"]["accept"],
+        )  # fmt: skip
+        print(json.dumps(fig["checked_against_sizing"]))
         return 0
     if a.cmd == "summarize-scan":
         from .summary import run

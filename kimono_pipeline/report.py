@@ -34,6 +34,8 @@ RENDER_NAMES = [
     for view in ("front", "back")
 ]
 LAYOUT_NAMES = ["bolt_check_before", "bolt_check_after"]
+#: benchmarks/figures/<name>.json shown, in this order (benchmarks/save_figures.py writes them)
+FIGURE_NAMES = ("run_all", "correspond", "fit", "texture", "serve")
 
 _CSS = """
 body{font:14px/1.4 system-ui,sans-serif;margin:1.5em auto;max-width:1200px;color:#222;padding:0 1em}
@@ -295,9 +297,10 @@ def run(*, summary_tsv, stage_jsons, dimensions_csv, library_json, bodies, figur
     return len(text.encode("utf-8"))
 
 
-def inputs_from_results(results_dir, figures_dir) -> dict:
+def inputs_from_results(results_dir, figures_dir, body_names=None) -> dict:
     """The keyword arguments of :func:`run` for a results directory laid out by the workflow
-    (scan ids from the summary table, bodies from ``fit_body/``)."""
+    (scan ids from the summary table; ``body_names`` in config.yaml's order, by default
+    every body in ``fit_body/``)."""
     r = Path(results_dir)
     summary = r / "summarize_scans/summary.tsv"
     if not summary.exists():
@@ -311,7 +314,7 @@ def inputs_from_results(results_dir, figures_dir) -> dict:
         "measure": "measure_scan",
     }
     stage_jsons = {s: {k: r / d / f"{s}.json" for k, d in stages.items()} for s in ids}
-    names = sorted(p.parent.name for p in r.glob("fit_body/*/fit.json"))
+    names = list(body_names) if body_names else sorted(p.parent.name for p in r.glob("fit_body/*/fit.json"))
     bodies = {
         b: {
             "fit": r / "fit_body" / b / "fit.json",
@@ -337,5 +340,5 @@ def inputs_from_results(results_dir, figures_dir) -> dict:
         "dimensions_csv": r / "library/dimensions.csv",
         "library_json": r / "library/library.json",
         "bodies": bodies,
-        "figure_jsons": sorted(Path(figures_dir).glob("*.json")),
+        "figure_jsons": [f for n in FIGURE_NAMES if (f := Path(figures_dir) / f"{n}.json").exists()],
     }

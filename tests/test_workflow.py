@@ -62,6 +62,31 @@ def test_main_job_summarises_every_scan_and_sizes_every_body(work):
     assert "Nothing to be done" in again.stdout + again.stderr
 
 
+#: the CLI's name of each rule's stage (the others are the rule's name, dashed)
+CLI_NAME = {"size_body": "sizing", "fit_body": "fit", "build_report": "report"}
+
+
+def test_every_stage_has_a_subcommand_that_gives_the_workflow_s_bytes(work, tmp_path):
+    rules = re.findall(
+        r"^rule (\w+):", "".join(p.read_text() for p in (ROOT / "workflow/rules").glob("*.smk")), re.M
+    )
+    cli = [sys.executable, "-m", "kimono_pipeline.cli", "--quiet"]
+    helptext = subprocess.run(cli + ["--help"], capture_output=True, text=True, check=True).stdout
+    listed = set(re.search(r"\{([\w,-]+)\}", helptext)[1].split(","))
+    assert {CLI_NAME.get(r, r.replace("_", "-")) for r in rules} <= listed
+    assert {"synth", "sizing", "fit", "report", "serve"} <= listed
+    # the stages the workflow runs per scan and over all scans, by hand: the same bytes
+    r = subprocess.run(cli + ["measure-scan", "--id", "S_7AR", "--out", str(tmp_path / "m.json")], cwd=work)
+    assert r.returncode == 0
+    assert (tmp_path / "m.json").read_bytes() == (work / "results/measure_scan/S_7AR.json").read_bytes()
+    r = subprocess.run(cli + ["summarize-scans", "--out", str(tmp_path / "s.tsv")], cwd=work)
+    assert r.returncode == 0
+    assert (tmp_path / "s.tsv").read_bytes() == (work / "results/summarize_scans/summary.tsv").read_bytes()
+    r = subprocess.run(cli + ["report", "--out", str(tmp_path / "index.html")], cwd=work)
+    assert r.returncode == 0
+    assert (tmp_path / "index.html").read_bytes() == (work / "results/report/index.html").read_bytes()
+
+
 def test_bad_manifest_row_stops_with_row_and_field(work, tmp_path):
     bad = tmp_path / "m.tsv"
     text = (work / "raw_scans/manifest.tsv").read_text().replace("target", "tarjet", 1)

@@ -6,6 +6,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(workflow.basedir)))
 
 from kimono_pipeline.manifest import validate_config, load_manifest  # noqa: E402
+from kimono_pipeline.report import FIGURE_NAMES  # noqa: E402
 
 validate_config(config, "config.yaml")
 SCANS = load_manifest(config["manifest"])
@@ -22,7 +23,7 @@ RAW = str(Path(config["manifest"]).parent)
 # A fixed list; one not measured yet (a first run_all) is left out of the report.
 FIGURE_JSONS = [
     f
-    for f in (f"benchmarks/figures/{n}.json" for n in ("run_all", "correspond", "fit", "texture", "serve"))
+    for f in (f"benchmarks/figures/{n}.json" for n in FIGURE_NAMES)
     if Path(workflow.basedir, f).exists()
 ]
 PACKAGE = sorted(str(p) for p in Path(workflow.basedir, "kimono_pipeline").glob("*.py"))
