@@ -110,7 +110,7 @@ class TryOn:
             raise RequestError(
                 f"expected a JSON object of body measurements (cm), got {type(payload).__name__}"
             )
-        unknown = sorted(set(payload) - set(BODY_KEYS) - {"pattern"})
+        unknown = sorted(set(payload) - set(BODY_KEYS))
         if unknown:
             raise RequestError(
                 f"unknown field {unknown[0]!r}; expected some of {list(BODY_KEYS)}", unknown[0]
@@ -122,8 +122,12 @@ class TryOn:
                 if k in REQUIRED:
                     raise RequestError(f"field {k!r} is missing: the body's {k} in cm", k)
                 continue
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-                raise RequestError(f"field {k!r}: expected a finite number of cm, got {v!r}", k)
+            try:  # an int of a thousand digits does not fit a float
+                finite = not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
+            except OverflowError:
+                finite = False
+            if not finite:
+                raise RequestError(f"field {k!r}: expected a finite number of cm, got {str(v)[:40]!r}", k)
             lo, hi = self.limits[k]["accepted"]
             if not lo <= v <= hi:
                 where = (

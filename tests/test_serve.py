@@ -144,6 +144,13 @@ def test_bad_bodies_get_a_4xx_naming_the_field(app, case):
 RAW = [
     ("malformed_json", b'{"height": 158,', 400, "malformed JSON"),
     ("nan_literal", b'{"height": NaN, "bust": 83, "waist": 64, "hip": 91}', 400, "NaN is not a number"),
+    ("infinite_number", b'{"height": 1e400, "bust": 83, "waist": 64, "hip": 91}', 400, "expected a finite"),
+    (
+        "thousand_digit_int",
+        b'{"height": 1' + b"0" * 1000 + b', "bust": 83, "waist": 64, "hip": 91}',
+        400,
+        "finite",
+    ),
     ("empty_body", b"", 400, "malformed JSON"),
     ("huge_body", b'{"height": 158, "pad": "' + b"x" * 100_000 + b'"}', 413, "at most 4096"),
 ]
