@@ -21,7 +21,9 @@ any closest-point method), so the garment's own openings anchor it:
    fall on the scan's border; a scan -> template pull moves template edges out
    to where the scan continues. The opening loops are soft landmarks (closest
    point on their labelled scan boundary), except where the opening is
-   narrower than the scanner resolves. Stiffness goes from stiff to soft; each
+   narrower than the scanner resolves. The sleeves' bottom folds, which the
+   scan loses, are pushed out to the scan's extreme beneath them (never in).
+   Stiffness goes from stiff to soft; each
    level's system is solved by conjugate gradients preconditioned by a
    factorisation made once per level.
 
@@ -88,6 +90,21 @@ class CorrespondSettings:
     #: farther than this from every opening is a hole
     label_distance: tuple = (3.0, 8.0, 3.0)
     min_opening_segments: int = 10  # fewer labelled scan segments: the opening is not seen
+    #: sleeve bottom fold (袖下): the scan loses it (a hole along each sleeve's
+    #: bottom), so no match holds it and the sleeves came out 1-4.5 % short
+    #: along the bolt. Soft landmark rows (weight ``fold_weight``, 0: off) push
+    #: each fold vertex (not on an opening) outward along the fold's direction
+    #: (from the sleeve's mid-plane ``fold_inset`` cm up the bolt through the
+    #: vertex) to the scan's extreme in that direction among the scan points
+    #: within ``fold_reach`` cm, plus ``fold_round`` x half the sheets'
+    #: distance at the inset (a fold of two sheets closes in a half circle),
+    #: never inward; in the last ``fold_levels`` stiffness levels (needs uv).
+    #: 11 shipped scans: 4.15 -> 3.79 mm mean, 10.07 -> 8.52 mm p95
+    fold_weight: float = 10.0
+    fold_levels: int = 5
+    fold_inset: float = 6.0
+    fold_reach: float = 2.5
+    fold_round: float = 1.0
 
 
 # ----------------------------------------------------------------------------- loops
@@ -287,6 +304,7 @@ class Corresponder:
         vals = np.concatenate([np.ones(3 * m), -np.ones(3 * m)])
         self.D = sp.csr_matrix((vals, (rows, cols)), shape=(n, 3 * m))
         self._init_stretch_groups(uv, face_part)
+        self._init_sleeve_fold(uv, face_part, part_names)
         # vertex <- face incidence for area-weighted vertex normals
         self.VF = sp.csr_matrix((np.ones(3 * m), (F_.T.ravel(), np.tile(np.arange(m), 3))), shape=(n, m))
 
@@ -315,6 +333,69 @@ class Corresponder:
         self.group = self.group.ravel()
         self.area = 0.5 * np.linalg.norm(_face_normals(self.V, F), axis=1)
         self.group_area = np.bincount(self.group, self.area)
+
+    def _init_sleeve_fold(self, uv, face_part, part_names) -> None:
+        """The sleeve's bottom fold: a sleeve piece runs along the bolt from the
+        fold over the top and back down, so its two bolt ends (min and max v)
+        meet on the same vertices. ``fold_idx`` are those vertices (not on an
+        opening); ``fold_in`` (k, 2) the vertices ``fold_inset`` cm up the bolt
+        from each, front and back (same u), whose midpoint lies inside the sleeve."""
+        self.fold_idx = np.zeros(0, np.int64)
+        self.fold_in = np.zeros((0, 2), np.int64)
+        if uv is None:
+            return
+        from scipy.spatial import cKDTree  # noqa: PLC0415
+
+        names = list(part_names)
+        on_opening = np.zeros(len(self.V), bool)
+        for n in OPENINGS:
+            if n in self.openings:
+                on_opening[self.openings[n]] = True
+        idx, inn = [], []
+        for p, name in enumerate(names):
+            if not name.startswith("sode_"):
+                continue
+            fm = np.asarray(face_part) == p
+            vv = self.F[fm].ravel()
+            U = np.asarray(uv, float)[fm].reshape(-1, 2)
+            lo, hi = U[:, 1].min(), U[:, 1].max()
+            tol = 1e-6 * max(hi - lo, 1.0)
+            both = np.intersect1d(vv[U[:, 1] <= lo + tol], vv[U[:, 1] >= hi - tol])
+            both = both[~on_opening[both]]
+            if not len(both):
+                continue
+            tree = cKDTree(U)
+            u_of = {v: U[vv == v][0, 0] for v in both}
+            for v in both:
+                _, a = tree.query([u_of[v], lo + self.s.fold_inset])
+                _, b = tree.query([u_of[v], hi - self.s.fold_inset])
+                idx.append(v)
+                inn.append((vv[a], vv[b]))
+        if idx:
+            self.fold_idx = np.asarray(idx, np.int64)
+            self.fold_in = np.asarray(inn, np.int64)
+
+    def _fold_targets(self, X: np.ndarray, tree, P_scan: np.ndarray, reach: float) -> np.ndarray:
+        """Where each fold vertex should go. The scanner leaves the fold itself
+        out (the sleeve's bottom is a hole in the scan), but the fold lies at
+        least as far out as every scan point of the sleeve: each vertex is
+        moved along the fold's outward direction (from the midpoint of its two
+        inset vertices, inside the sleeve, through the vertex) to the scan's
+        extreme in that direction among the scan points within ``reach`` cm,
+        or stays where it is when it is already beyond it."""
+        M = 0.5 * (X[self.fold_in[:, 0]] + X[self.fold_in[:, 1]])
+        P = X[self.fold_idx]
+        d = P - M
+        d /= np.maximum(np.linalg.norm(d, axis=1), 1e-12)[:, None]
+        # the scan loses the fold where its two sheets, ``sep`` apart up the
+        # bolt, round off: ``fold_round`` * sep / 2 beyond the scan's extreme
+        sep = np.linalg.norm(X[self.fold_in[:, 0]] - X[self.fold_in[:, 1]], axis=1)
+        ext = np.zeros(len(P))
+        for i, nb in enumerate(tree.query_ball_point(P, reach)):
+            if nb:
+                beyond = float(((P_scan[nb] - P[i]) @ d[i]).max()) + 0.5 * self.s.fold_round * sep[i]
+                ext[i] = max(0.0, beyond)
+        return P + ext[:, None] * d
 
     def _jacobian(self, X: np.ndarray) -> np.ndarray:
         return _edge_slots(X, self.F)[:, 1:].transpose(0, 2, 1) @ self.duv_inv  # (m, 3, 2)
@@ -484,7 +565,16 @@ class Corresponder:
         rest = None if self.uv is not None else self._rest(X)  # without UV: the affine start's shape
         log.info("correspond: openings %s found; %d landmarks", ",".join(names), len(lm_idx))
         t0 = time.perf_counter()
+        nf = len(self.fold_idx) if s.fold_weight > 0 else 0
+        Sf = sp.csr_matrix((np.ones(nf), (np.arange(nf), self.fold_idx[:nf])), shape=(nf, n))
+        StWS_lm = StWS
+        if nf:
+            from scipy.spatial import cKDTree  # noqa: PLC0415
+
+            scan_tree = cKDTree(V)
         for level, (ws, reject) in enumerate(zip(s.stiffness, s.reject, strict=True)):
+            fold_on = nf > 0 and level >= len(s.stiffness) - s.fold_levels
+            StWS = StWS_lm + s.fold_weight * (Sf.T @ Sf).tocsc() if fold_on else StWS_lm
             # preconditioner of the level: the same system with the data blocks
             # replaced by the identity
             lu = splu((ws * self.L + eye + StWS).tocsc())
@@ -515,6 +605,8 @@ class Corresponder:
                 if self.uv is not None:
                     rest = self._part_rest(X)
                 rhs = ws * self._asap_rhs(X, *rest) + b + s.landmark_weight * (S.T @ landmarks(X, reject))
+                if fold_on:
+                    rhs = rhs + s.fold_weight * (Sf.T @ self._fold_targets(X, scan_tree, V, s.fold_reach))
                 X = self._solve_blocks(ws, StWS, A, rhs, X, lu)
             log.info(
                 "correspond: stiffness level %d/%d (%g) done, %d iterations, %.1f s",

@@ -104,7 +104,7 @@ def test_template_openings_are_the_garment_openings():
     assert V[op["fold"], 1].mean() == pytest.approx(88.05, abs=0.5)  # the ohashori fold edge
 
 
-@pytest.mark.parametrize(("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 2.6, 4.9), ("S_7AR", 3.5, 10.4)])
+@pytest.mark.parametrize(("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 2.6, 4.9), ("S_7AR", 3.0, 8.4)])
 def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
     # measured (benchmarks/correspond_report.py): L_11AR 2.21 / 4.33 mm, S_7AR 3.13 / 9.47 mm
     d = RAW / scan_id
