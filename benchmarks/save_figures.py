@@ -40,24 +40,30 @@ def parse_figures(text: str) -> dict[str, float]:
     return {k: float(v) for k, v in FIGURE.findall(text)}
 
 
-def save(name: str) -> Path:
-    script, args, about = SCRIPTS[name]
-    cmd = [sys.executable, str(ROOT / "benchmarks" / script), *args]
-    r = subprocess.run(
-        cmd, cwd=ROOT, capture_output=True, text=True, env={**os.environ, "PYTHONHASHSEED": "0"}
-    )
-    if r.returncode:
-        raise SystemExit(f"benchmarks/{script} failed (exit {r.returncode}):\n{r.stderr[-3000:]}")
+def code_version() -> str:
+    """The commit of the measured code, with a mark when the package, workflow or
+    benchmark scripts differ from it (the figure files themselves do not count)."""
     git = ["git", "-C", str(ROOT)]
     commit = subprocess.run(
         [*git, "rev-parse", "--short", "HEAD"], capture_output=True, text=True
     ).stdout.strip()
     changed = subprocess.run(
-        [*git, "status", "--porcelain", "--untracked-files=no", "kimono_pipeline", "workflow", "benchmarks"],
+        [*git, "status", "--porcelain", "--untracked-files=no", "--", "kimono_pipeline", "workflow",
+         "benchmarks", ":(exclude)benchmarks/figures"],
         capture_output=True, text=True,
     ).stdout.strip()  # fmt: skip
-    if changed:
-        commit += " + uncommitted changes"
+    return commit + (" + uncommitted changes" if changed else "")
+
+
+def save(name: str) -> Path:
+    script, args, about = SCRIPTS[name]
+    cmd = [sys.executable, str(ROOT / "benchmarks" / script), *args]
+    commit = code_version()  # before the run: what is measured
+    r = subprocess.run(
+        cmd, cwd=ROOT, capture_output=True, text=True, env={**os.environ, "PYTHONHASHSEED": "0"}
+    )
+    if r.returncode:
+        raise SystemExit(f"benchmarks/{script} failed (exit {r.returncode}):\n{r.stderr[-3000:]}")
     record = {
         "name": name,
         "about": about,
