@@ -43,7 +43,7 @@ def split_by_uv(F: np.ndarray, uv_corners: np.ndarray):
     # UVs of one vertex that agree to 1e-6 cm are the same point of the bolt
     key = np.column_stack([corner_v, np.round(corner_uv * 1e6).astype(np.int64)])
     # np.unique(key, axis=0) by a stable lexsort (rows in the same order, the first
-    # corner of each kept): 12 ms instead of 150 ms on a kimono's 75 k corners
+    # corner of each kept): 9 ms instead of 30 ms on a kimono's 75 k corners (medians of 15)
     order = np.lexsort(key.T[::-1])
     k = key[order]
     new = np.ones(len(k), dtype=bool)
