@@ -1,7 +1,7 @@
 """Synthetic raw scans: body -> tailoring -> worn kimono -> scan + ground truth.
 
 ``run_synth`` writes one scan directory; ``make_raw_scans`` regenerates the
-shipped ``raw_scans/`` (manifest, template, 11 scans) byte-identically.
+shipped ``raw_scans/`` (manifest, template, 13 scans) byte-identically.
 Units: scans in mm (meta.yaml says so), truth and template in cm.
 """
 
@@ -22,7 +22,7 @@ from .sizing import tailoring_dimensions
 
 log = logging.getLogger(__name__)
 
-#: The base body (JIS 9AR standard) and the ten targets of the shipped library.
+#: The base body (JIS 9AR standard) and the twelve targets of the shipped library.
 BASE = {"id": "base_9AR", "height": 158.0, "bust": 83.0, "waist": 64.0, "hip": 91.0, "yuki": 65.0}
 TARGETS = [
     {"id": "petite_7AP", "height": 148.0, "bust": 80.0, "waist": 61.0, "hip": 87.0, "yuki": 61.0},
@@ -35,6 +35,12 @@ TARGETS = [
     {"id": "LL_15AR", "height": 160.0, "bust": 92.0, "waist": 76.0, "hip": 99.0, "yuki": 66.0},
     {"id": "tall_slim", "height": 166.0, "bust": 80.0, "waist": 62.0, "hip": 88.0, "yuki": 68.0},
     {"id": "tall_9AT", "height": 168.0, "bust": 85.0, "waist": 66.0, "hip": 93.0, "yuki": 69.0},
+    # arms off the yuki ~ 0.4 height + 2 line of the ten above, one longer, one
+    # shorter: without them M_long_arm alone carries yuki apart from height, and
+    # leaving it out leaves the library blind to arm length (fit_report.py
+    # --truth-library: 29.7 mm leave-one-out error on M_long_arm, 7.4 with them)
+    {"id": "S_long_arm", "height": 153.0, "bust": 80.0, "waist": 61.0, "hip": 89.0, "yuki": 66.0},
+    {"id": "L_short_arm", "height": 160.0, "bust": 86.0, "waist": 67.0, "hip": 93.0, "yuki": 63.0},
 ]
 BODY_KEYS = ("height", "bust", "waist", "hip", "yuki")
 TEMPLATE_EDGE = 1.3  # cm: about 11k vertices
@@ -170,7 +176,7 @@ def _yaml(obj, indent=0) -> str:
 
 
 def make_raw_scans(out) -> list[dict]:
-    """Regenerate ``raw_scans/``: template, manifest and the 11 scans (deterministic)."""
+    """Regenerate ``raw_scans/``: template, manifest and the 13 scans (deterministic)."""
     out = Path(out)
     d = base_dims()
     spec = make_spec(d, edge=TEMPLATE_EDGE)

@@ -17,7 +17,7 @@ IDS = [r["id"] for r in ROWS]
 def test_targets_vary_each_measurement_in_both_directions_and_not_all_together():
     base = next(r for r in ROWS if r["role"] == "base")
     targets = [r for r in ROWS if r["role"] == "target"]
-    assert len(targets) == 10
+    assert len(targets) == 12
     for key, lo, hi in (("height", 148, 168), ("hip", 86, 99), ("bust", 78, 92)):
         vals = [t[key] for t in targets]
         assert min(vals) <= lo and max(vals) >= hi, key
@@ -26,6 +26,20 @@ def test_targets_vary_each_measurement_in_both_directions_and_not_all_together()
     assert min(yk) <= 61 and max(yk) >= 69
     # not all together: some target is taller but not wider at the hip
     assert any(t["height"] > base["height"] and t["hip"] <= base["hip"] for t in targets)
+
+
+def test_arm_length_varies_apart_from_height_whichever_target_is_left_out():
+    """Leave-one-out fitting (benchmarks/fit_report.py) needs every direction of the
+    body measurements in at least two targets: with yuki a linear function of
+    height in the rest, a left-out long-armed body cannot be told from a tall one."""
+    targets = [r for r in ROWS if r["role"] == "target"]
+    for out in targets:
+        rest = [t for t in targets if t is not out]
+        h = np.array([t["height"] for t in rest])
+        y = np.array([t["yuki"] for t in rest])
+        A = np.c_[np.ones_like(h), h]
+        resid = y - A @ np.linalg.lstsq(A, y, rcond=None)[0]
+        assert np.abs(resid).max() >= 1.5, out["id"]
 
 
 @pytest.mark.parametrize("scan_id", IDS)
@@ -72,7 +86,7 @@ def test_scan_surface_matches_the_posed_truth_within_noise():
 
 def test_shipped_files_are_what_the_generator_makes(tmp_path):
     """`kimono-pipeline make-raw-scans` regenerates the shipped files byte-identically
-    (checked here for the template and the base scan; the command does all 11)."""
+    (checked here for the template and the base scan; the command does all 13)."""
     from kimono_pipeline.garment import build_kimono, make_spec
     from kimono_pipeline.synth import BASE, TEMPLATE_EDGE, base_dims, run_synth, write_template
 
