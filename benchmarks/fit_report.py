@@ -11,6 +11,11 @@ Run after the main job (it reads results/): .venv/bin/python benchmarks/fit_repo
 3. Bodies no scan has: the generator's garment for each (the virtual tailor,
    kimono_pipeline.synth.kimono_for) is the truth.
 
+``--truth-library`` builds the leave-one-out libraries from the generator's
+truth/correspondence.npy instead of the corresponded scans: what the fit
+itself reaches with perfect correspondences (the difference to the default is
+what the correspondence costs).
+
 Vertex errors in mm after the best rigid motion (Kabsch), and raw. Targets
 (issue 5): kitake and maehaba within 0.2 %, mean within 0.5 %, max within 1.5 %;
 vertex error mean <= 4 mm and p95 <= 10 mm. Ablations: the prior alone, the
@@ -85,6 +90,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default="config.yaml")
     ap.add_argument("--results", default="results")
+    ap.add_argument(
+        "--truth-library",
+        action="store_true",
+        help="leave-one-out libraries from the truth correspondences (the fit's own error)",
+    )
     a = ap.parse_args()
     cfg = yaml.safe_load(Path(a.config).read_text())
     res_dir = Path(a.results)
@@ -114,16 +124,20 @@ def main() -> None:
         )
     print(f"dims_max_pct: {100 * worst:.4f}")
 
-    print("== shape against truth (mm: Kabsch mean / p95, raw mean)")
+    source = "truth correspondences" if a.truth_library else "corresponded scans"
+    print(f"== shape against truth (mm: Kabsch mean / p95, raw mean); leave-one-out from the {source}")
     t = load_template(cfg["template"])
     parts = library.load_parts(res_dir / "build_parts/parts.npz")
     sets = load_edge_sets(res_dir / "build_edge_sets/edge_sets.npz")
     rows = load_manifest(cfg["manifest"])
     raw = Path(cfg["manifest"]).parent
-    V = {
-        r["id"]: library.load_corresponded(res_dir / f"correspond_scan/{r['id']}.ply", t["F"], scan=r["id"])
-        for r in rows
-    }
+
+    def shape_of(sid: str) -> np.ndarray:
+        if a.truth_library:
+            return np.load(raw / sid / "truth/correspondence.npy").astype(float)
+        return library.load_corresponded(res_dir / "correspond_scan" / f"{sid}.ply", t["F"], scan=sid)
+
+    V = {r["id"]: shape_of(r["id"]) for r in rows}
     table = {}
     for r in rows:
         if r["id"] == cfg["base_scan"]:
@@ -150,7 +164,8 @@ def main() -> None:
         for n in names:
             m = np.mean([row[n][0] for row in rs])
             p95 = np.mean([row[n][1] for row in rs])
-            key = f"{group.lower()}_{n.replace(' ', '_')}"
+            prefix = "loo_truth_library" if a.truth_library and group == "LOO" else group.lower()
+            key = f"{prefix}_{n.replace(' ', '_')}"
             print(f"{key}_mean_mm: {m:.2f}\n{key}_p95_mm: {p95:.2f}")
 
 

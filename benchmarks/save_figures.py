@@ -29,6 +29,11 @@ SCRIPTS = {
     "run_all": ("run_all.py", [], "headline timings and memory (issue 7)"),
     "correspond": ("correspond_report.py", [], "scan processing against the scanner's truth (issue 3)"),
     "fit": ("fit_report.py", [], "fitting against the virtual tailor's garments (issue 5)"),
+    "fit_truth_library": (
+        "fit_report.py",
+        ["--truth-library"],
+        "fitting with perfect correspondences: the fit's own error (issue 5)",
+    ),
     "texture": ("texture_report.py", [], "UV correction against the true UVs (issue 6)"),
     "serve": ("serve_latency.py", [], "try-on latency in headless chromium (issue 8)"),
 }
