@@ -284,7 +284,8 @@ def manifest_duplicate_id(tmp, _):
     lines = GOOD.splitlines()
     (tmp / "manifest.tsv").write_text("\n".join(lines + [lines[2]]) + "\n")
     b = _validate(manifest=tmp / "manifest.tsv")
-    b.expect = [f"{tmp}/manifest.tsv: row 13, field 'id': duplicate id 'petite_7AP'"]
+    # rows count from the header, row 1: the copy appended is row len(lines) + 1
+    b.expect = [f"{tmp}/manifest.tsv: row {len(lines) + 1}, field 'id': duplicate id 'petite_7AP'"]
     return b
 
 
