@@ -170,6 +170,8 @@ W_ANCHOR = 1e3
 W_FOLD = 10.0
 #: A chart the correction moves by more than this (mean, cm) on the template itself is pinned.
 PIN_CM = 0.5
+#: A chart's vertices this close to its smallest weft (cm) lie on its seam along the selvedge.
+SELVEDGE_TOL_CM = 1e-3
 METHODS = ("global", "local")
 
 
@@ -283,6 +285,17 @@ class UVCorrector:
                     cols.append(b * k + q)
                     vals.append(s * h)
         self.pinned = np.zeros(len(self.anchors), dtype=bool)
+        # every piece is cut with one seam a fixed allowance in from the bolt's
+        # edge (背縫い, 衽付け, 袖付け; bolt.cutting_layout), so that seam lies at
+        # the same weft in every size and holds the chart's weft. Holding one
+        # vertex of the anchor line instead left the upper bodice 0.6 cm off
+        # across the bolt on tall bodies: that line starts at the neck slit,
+        # which moves with 衿肩あき.
+        self.selvedge = []
+        for c in range(len(self.anchors)):
+            mine = np.flatnonzero(self.chart == c)
+            u = self.uvv[mine, 0]
+            self.selvedge.append(mine[u < u.min() + SELVEDGE_TOL_CM])
         # the ohashori links: W_FOLD (v_p - v_q - sign * jump)^2 between split copies
         self.fold = np.zeros((0, 2), dtype=np.int64)
         self.fold_sign = np.zeros(0)
@@ -332,7 +345,7 @@ class UVCorrector:
                 wu[mine] = wv[mine] = W_ANCHOR
             else:
                 wv[idx] = W_ANCHOR
-                wu[idx[np.argmin(self.uvv[idx, 0])]] = W_ANCHOR  # one vertex holds the weft
+                wu[self.selvedge[c]] = W_ANCHOR
         self.wu, self.wv = wu, wv
         rows, cols, vals = (list(x) for x in self._edge_rows)
         d = np.arange(k)
