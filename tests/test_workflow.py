@@ -117,7 +117,7 @@ def test_library_holds_every_scan_as_offsets_from_the_base(work):
     ids = [r[0] for r in rows]
     assert list(z["shape_names"]) == ids  # the base is the manifest's first row here
     assert list(z["target_names"]) == ids[1:]
-    assert z["target_offsets"].shape == (10,) + z["base_V"].shape
+    assert z["target_offsets"].shape == (len(ids) - 1,) + z["base_V"].shape
     _, base, F = load_ply(work / "results/correspond_scan/base_9AR.ply")
     assert np.array_equal(F, z["F"]) and np.allclose(base, z["base_V"], atol=0)
     for i, sid in enumerate(ids[1:]):
@@ -137,7 +137,7 @@ def test_library_holds_every_scan_as_offsets_from_the_base(work):
         assert np.abs(rel).mean() <= DIMENSION_MEAN_BOUND, (sid, rel)
         assert max(abs(rel[names.index(d)]) for d in LONG_DIMENSIONS) <= LONG_DIMENSION_BOUND, sid
     csv = (lib / "dimensions.csv").read_text().splitlines()
-    assert len(csv) == 12 and csv[0].startswith("shape,role,body_height_cm")
+    assert len(csv) == len(ids) + 1 and csv[0].startswith("shape,role,body_height_cm")
     assert float(csv[1].split(",")[2 + 5 + names.index("kitake")]) == pytest.approx(
         z["dimensions"][0, names.index("kitake")], abs=1e-4
     )
