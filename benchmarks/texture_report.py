@@ -8,10 +8,11 @@ the library in turn (truth: raw_scans/<id>/truth/uv_corners.npy), the body is
 fitted, its UVs corrected by both methods, and compared with the true UVs
 (per face corner, cm). Also per body: warp/weft stretch |s - 1| p95, shear p95
 and flipped triangles of the UV -> 3D map before (the library's UVs on the
-fitted mesh) and after, the ohashori UV jump against its true value, and the
-time of each method. Targets (issue 6): stretch p95 <= 2 %, shear p95 <= 2 deg,
-no flips; UV error mean <= 0.5 cm and p95 <= 1.5 cm; ohashori jump within
-0.5 cm; global correction <= 300 ms.
+fitted mesh) and after, the ohashori UV jump against its true value, the time
+of each method, and the stretch and shear of the true UVs on the true garment
+(what a perfect correction would show). Targets (issue 6): stretch p95 <= 2 %,
+shear p95 <= 2 deg, no flips; UV error mean <= 0.5 cm and p95 <= 1.5 cm;
+ohashori jump within 0.5 cm; global correction <= 300 ms.
 """
 
 import time
@@ -105,7 +106,8 @@ def main() -> None:
         truth = json.loads((raw / r["id"] / "truth/dimensions.json").read_text())
         body = {k: r[k] for k in library.BODY_FIELDS}
         uv_true = np.load(raw / r["id"] / "truth/uv_corners.npy")
-        rows[f"LOO {r['id']}"] = row(sub, t, pm, settings, sizing, body, uv_true, truth["ohashori"])
+        V_true = np.load(raw / r["id"] / "truth/correspondence.npy").astype(float)
+        rows[f"LOO {r['id']}"] = row(sub, t, pm, settings, sizing, body, uv_true, truth["ohashori"], V_true)
         show(f"LOO {r['id']}", rows[f"LOO {r['id']}"])
     for group in ("fresh", "LOO"):
         rs = [v for k, v in rows.items() if k.startswith(group)]
@@ -125,6 +127,11 @@ def main() -> None:
                 ("flips_max", f"{flips}"),
             ):
                 print(f"{group.lower()}_{m}_{name}: {value}")
+        # the floor of the stretch and shear figures: the true UVs on the true garment
+        stretch = np.mean([x["truth"]["stretch_dev_p95"] for x in rs])
+        shear = np.mean([x["truth"]["shear_deg_p95"] for x in rs])
+        print(f"{group.lower()}_truth_stretch_p95_pct: {100 * stretch:.2f}")
+        print(f"{group.lower()}_truth_shear_p95_deg: {shear:.2f}")
     for m in ("global", "local"):
         print(f"texture_{m}_ms_median: {np.median([v[m]['ms'] for v in rows.values()]):.1f}")
 
