@@ -35,6 +35,7 @@ SCRIPTS = {
         "fitting with perfect correspondences: the fit's own error (issue 5)",
     ),
     "texture": ("texture_report.py", [], "UV correction against the true UVs (issue 6)"),
+    "uv_floor": ("uv_floor.py", [], "the least stretch and shear any UV map of the garments has (issue 6)"),
     "serve": ("serve_latency.py", [], "try-on latency in headless chromium (issue 8)"),
 }
 FIGURE = re.compile(r"^\s*([A-Za-z_][\w]*): (-?[\d.]+)\b", flags=re.M)

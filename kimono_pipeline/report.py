@@ -35,7 +35,7 @@ RENDER_NAMES = [
 ]
 LAYOUT_NAMES = ["bolt_check_before", "bolt_check_after"]
 #: benchmarks/figures/<name>.json shown, in this order (benchmarks/save_figures.py writes them)
-FIGURE_NAMES = ("run_all", "correspond", "fit", "fit_truth_library", "texture", "serve")
+FIGURE_NAMES = ("run_all", "correspond", "fit", "fit_truth_library", "texture", "uv_floor", "serve")
 
 _CSS = """
 body{font:14px/1.4 system-ui,sans-serif;margin:1.5em auto;max-width:1200px;color:#222;padding:0 1em}
