@@ -16,7 +16,8 @@ any closest-point method), so the garment's own openings anchor it:
 3. **ASAP fit** of the scan surface. The rest shape is the template with a
    stretch along and across the bolt per part, measured on the current fit (a
    kimono of another size is made of the same rectangles, longer or wider);
-   the ASAP term allows a clamped per-face scale beyond it. Matches are
+   the ASAP term allows a clamped per-face scale beyond it, except along the
+   openings, whose hemmed edges do not stretch. Matches are
    point-to-plane, rejected when far, when the normals disagree or when they
    fall on the scan's border; a scan -> template pull moves template edges out
    to where the scan continues. The opening loops are soft landmarks (closest
@@ -83,6 +84,10 @@ class CorrespondSettings:
     coverage_points: float = 2.0  # scan points per vertex that make the pull fully trusted
     coverage_samples_per_vertex: int = 2  # scan points used per template vertex
     scale_range: tuple = (0.85, 1.2)  # per-face scale the ASAP term allows
+    #: ... and on faces with a vertex on an opening: the edge of an opening is
+    #: hemmed and keeps its part's stretch (13 shipped scans, with whole sleeves:
+    #: 3.65 -> 3.60 mm mean, 8.18 -> 8.06 p95)
+    opening_scale_range: tuple = (1.0, 1.0)
     loop_smoothing: float = 0.5  # cm, Gaussian along a scan loop
     affine_iterations: int = 10
     min_hole_length: float = 5.0  # cm: shorter scan boundary loops are ignored
@@ -303,16 +308,23 @@ class Corresponder:
         cols = np.concatenate([np.arange(3 * m), np.arange(3 * m)])
         vals = np.concatenate([np.ones(3 * m), -np.ones(3 * m)])
         self.D = sp.csr_matrix((vals, (rows, cols)), shape=(n, 3 * m))
-        self._init_stretch_groups(uv, face_part)
+        self._init_stretch_groups(uv, face_part, part_names)
+        on_opening = np.zeros(n, bool)
+        for name in OPENINGS:
+            if name in self.openings:
+                on_opening[self.openings[name]] = True
+        hemmed = on_opening[F_].any(axis=1)
+        self.scale_lo = np.where(hemmed, self.s.opening_scale_range[0], self.s.scale_range[0])
+        self.scale_hi = np.where(hemmed, self.s.opening_scale_range[1], self.s.scale_range[1])
         self._init_sleeve_fold(uv, face_part, part_names)
         # vertex <- face incidence for area-weighted vertex normals
         self.VF = sp.csr_matrix((np.ones(3 * m), (F_.T.ravel(), np.tile(np.arange(m), 3))), shape=(n, m))
 
-    def _init_stretch_groups(self, uv, face_part) -> None:
+    def _init_stretch_groups(self, uv, face_part, part_names) -> None:
         """Cloth parts of another size are the same rectangles, longer or wider:
         one stretch along the bolt's width (u) and one along its length (v) per
-        part and component (skirt, upper body), split at the ohashori band's
-        top, describe a size change."""
+        part and component (skirt, upper body), the body's parts split at the
+        ohashori band's top, describe a size change."""
         self.uv = None
         if uv is None:
             return
@@ -326,9 +338,12 @@ class Corresponder:
         key = np.asarray(face_part) * (comp.max() + 1) + comp
         # the ohashori's outer layer changes its height between sizes far more
         # than the bodice above it: faces below ohashori_band_top form groups of
-        # their own (so does the lower part of each sleeve: keeping the sleeves
-        # whole measured the same, 4.07 against 4.15 mm mean, 10.1 mm p95)
-        key = key * 2 + (self.V[F].mean(axis=1)[:, 1] < self.s.ohashori_band_top)
+        # their own. Not in the sleeves: the scan loses their bottom, and a lower
+        # sleeve with a stretch of its own followed the fit there (whole
+        # sleeves, 13 shipped scans: 3.85 -> 3.65 mm mean, 8.53 -> 8.18 p95)
+        sleeves = [i for i, n in enumerate(part_names) if str(n).startswith("sode")]
+        sleeve = np.isin(np.asarray(face_part), sleeves)
+        key = key * 2 + ((self.V[F].mean(axis=1)[:, 1] < self.s.ohashori_band_top) & ~sleeve)
         _, self.group = np.unique(key, return_inverse=True)
         self.group = self.group.ravel()
         self.area = 0.5 * np.linalg.norm(_face_normals(self.V, F), axis=1)
@@ -476,7 +491,6 @@ class Corresponder:
         return rev, np.minimum(w * step / self.s.coverage_points, 1.0)
 
     def _asap_rhs(self, X: np.ndarray, dp: np.ndarray, dp2: np.ndarray) -> np.ndarray:
-        lo, hi = self.s.scale_range
         dx = _edge_slots(X, self.F)
         S = np.einsum("mk,mki,mkj->mij", self.w, dx, dp)
         # a triangle's covariance has rank 2: the normals fix the third axis
@@ -489,7 +503,7 @@ class Corresponder:
         S = S + size[:, None, None] * np.einsum("mi,mj->mij", nx, nr)
         R = _rotations(S)
         Rdp = np.einsum("mij,mkj->mki", R, dp)
-        scale = np.clip(np.einsum("mk,mki,mki->m", self.w, dx, Rdp) / dp2, lo, hi)
+        scale = np.clip(np.einsum("mk,mki,mki->m", self.w, dx, Rdp) / dp2, self.scale_lo, self.scale_hi)
         e = (self.w * scale[:, None])[..., None] * Rdp  # (m, 3, 3)
         return self.D @ e.transpose(1, 0, 2).reshape(-1, 3)
 
