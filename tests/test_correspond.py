@@ -104,9 +104,12 @@ def test_template_openings_are_the_garment_openings():
     assert V[op["fold"], 1].mean() == pytest.approx(88.05, abs=0.5)  # the ohashori fold edge
 
 
-@pytest.mark.parametrize(("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 2.6, 4.9), ("S_7AR", 3.0, 8.4)])
+@pytest.mark.parametrize(
+    ("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 2.6, 4.9), ("S_7AR", 3.0, 8.4), ("M_long_arm", 5.6, 12.0)]
+)
 def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
-    # measured (benchmarks/correspond_report.py): L_11AR 2.21 / 4.33 mm, S_7AR 3.13 / 9.47 mm
+    # measured (benchmarks/correspond_report.py, a6ea55b): L_11AR 2.14 / 4.09 mm, S_7AR 2.60 /
+    # 7.47 mm, M_long_arm 5.06 / 10.75 mm (5.91 / 14.01 while the lower sleeve had its own stretch)
     d = RAW / scan_id
     clean(d, tmp_path / "c.ply", tmp_path / "c.json")
     rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
