@@ -132,6 +132,22 @@ def test_correction_of_the_template_gives_back_its_uv(template, truth_library, c
     assert "tomoeri" in pinned and pinned <= {"eri", "tomoeri"}
 
 
+def test_true_shape_of_a_tall_scan_gets_its_true_uv(corrector):
+    """The correction of a garment's true shape, against the generator's UVs for it.
+    tall_slim (166 cm): measured 0.52 / 0.90 cm; holding one vertex of the bodice's
+    anchor line (at the neck slit, which moves with erikata_aki) instead of the
+    selvedge seam left the bodice 0.6 cm off across the bolt: 0.69 / 1.21 cm."""
+    from kimono_pipeline.manifest import load_manifest
+    from kimono_pipeline.sizing import tailoring_dimensions
+
+    (row,) = [r for r in load_manifest(ROOT / "raw_scans/manifest.tsv") if r["id"] == "tall_slim"]
+    truth = ROOT / "raw_scans/tall_slim/truth"
+    dims = tailoring_dimensions(**{k: row[k] for k in ("height", "bust", "waist", "hip", "yuki")})
+    uv = corrector.correct_global(np.load(truth / "correspondence.npy").astype(float), dims)
+    err = np.linalg.norm(uv - np.load(truth / "uv_corners.npy"), axis=2)
+    assert err.mean() < 0.6 and np.percentile(err, 95) < 1.05, (err.mean(), np.percentile(err, 95))
+
+
 def test_fresh_body_gets_the_tailors_uv(truth_library, corrector):
     lib, kimono = truth_library
     fitter = fm.Fitter(lib, {p: CFG["parts"][p]["measurements"] for p in CFG["parts"]})
