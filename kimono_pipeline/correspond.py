@@ -76,7 +76,12 @@ class CorrespondSettings:
     #: the base template; faces below it are stretch groups of their own
     #: (4.57 -> 4.35 mm on 11 scans)
     ohashori_band_top: float = 100.5
-    merge_gap: float = 1.5  # cm: narrower parts of an opening count as closed in a scan
+    #: cm: narrower parts of an opening count as closed in a scan. The scanner's
+    #: reconstruction is trimmed 0.5 cm from its samples, so a gap under about
+    #: 1 cm closes; the shipped scans keep the cuffs open where the true gap is
+    #: 0.7-1.0 cm or more. 1.5 -> 1.2 on the 13 scans: 3.60 -> 3.52 mm mean,
+    #: 8.06 -> 7.81 p95 (1.0: 3.54 / 7.96, the fit's gaps are not exact)
+    merge_gap: float = 1.2
     damping: float = 0.01  # pull of every vertex to where it is
     cg_rtol: float = 1e-6
     cg_maxiter: int = 200
