@@ -78,8 +78,8 @@ class CorrespondSettings:
     ohashori_band_top: float = 100.5
     #: cm: narrower parts of an opening count as closed in a scan. The scanner's
     #: reconstruction is trimmed 0.5 cm from its samples, so a gap under about
-    #: 1 cm closes; the shipped scans keep the cuffs open where the true gap is
-    #: 0.7-1.0 cm or more. 1.5 -> 1.2 on the 13 scans: 3.60 -> 3.52 mm mean,
+    #: 1 cm closes; S_7AR, M_long_arm and LL_15AR keep the cuffs open where the
+    #: true gap is 0.7-1.0 cm or more. 1.5 -> 1.2 on the 13 scans: 3.60 -> 3.52 mm mean,
     #: 8.06 -> 7.81 p95 (1.0: 3.54 / 7.96, the fit's gaps are not exact)
     merge_gap: float = 1.2
     damping: float = 0.01  # pull of every vertex to where it is
@@ -313,12 +313,13 @@ class Corresponder:
         cols = np.concatenate([np.arange(3 * m), np.arange(3 * m)])
         vals = np.concatenate([np.ones(3 * m), -np.ones(3 * m)])
         self.D = sp.csr_matrix((vals, (rows, cols)), shape=(n, 3 * m))
-        self._init_stretch_groups(uv, face_part, part_names)
-        on_opening = np.zeros(n, bool)
+        # vertices on the openings used as landmarks
+        self.on_opening = np.zeros(n, bool)
         for name in OPENINGS:
             if name in self.openings:
-                on_opening[self.openings[name]] = True
-        hemmed = on_opening[F_].any(axis=1)
+                self.on_opening[self.openings[name]] = True
+        self._init_stretch_groups(uv, face_part, part_names)
+        hemmed = self.on_opening[F_].any(axis=1)
         self.scale_lo = np.where(hemmed, self.s.opening_scale_range[0], self.s.scale_range[0])
         self.scale_hi = np.where(hemmed, self.s.opening_scale_range[1], self.s.scale_range[1])
         self._init_sleeve_fold(uv, face_part, part_names)
@@ -367,10 +368,6 @@ class Corresponder:
         from scipy.spatial import cKDTree  # noqa: PLC0415
 
         names = list(part_names)
-        on_opening = np.zeros(len(self.V), bool)
-        for n in OPENINGS:
-            if n in self.openings:
-                on_opening[self.openings[n]] = True
         idx, inn = [], []
         for p, name in enumerate(names):
             if not name.startswith("sode_"):
@@ -381,7 +378,7 @@ class Corresponder:
             lo, hi = U[:, 1].min(), U[:, 1].max()
             tol = 1e-6 * max(hi - lo, 1.0)
             both = np.intersect1d(vv[U[:, 1] <= lo + tol], vv[U[:, 1] >= hi - tol])
-            both = both[~on_opening[both]]
+            both = both[~self.on_opening[both]]
             if not len(both):
                 continue
             tree = cKDTree(U)

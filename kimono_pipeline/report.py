@@ -340,5 +340,11 @@ def inputs_from_results(results_dir, figures_dir, body_names=None) -> dict:
         "dimensions_csv": r / "library/dimensions.csv",
         "library_json": r / "library/library.json",
         "bodies": bodies,
-        "figure_jsons": [f for n in FIGURE_NAMES if (f := Path(figures_dir) / f"{n}.json").exists()],
+        "figure_jsons": figure_jsons(figures_dir),
     }
+
+
+def figure_jsons(figures_dir) -> list[Path]:
+    """The files of :data:`FIGURE_NAMES` in ``figures_dir``, in that order; one not
+    measured yet (a first run) is left out."""
+    return [f for n in FIGURE_NAMES if (f := Path(figures_dir) / f"{n}.json").exists()]

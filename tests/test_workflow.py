@@ -35,14 +35,16 @@ def work(tmp_path_factory):
 def test_main_job_summarises_every_scan_and_sizes_every_body(work):
     r = subprocess.run(SNAKEMAKE + ["--cores", "2"], cwd=work, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr[-3000:]
+    n_scans = len((work / "raw_scans/manifest.tsv").read_text().splitlines()) - 1
+    assert n_scans == 13
     table = (work / "results/summarize_scans/summary.tsv").read_text().splitlines()
-    assert len(table) == 14
+    assert len(table) == n_scans + 1
     assert all(int(line.split("\t")[2]) > 50_000 for line in table[1:])
     assert len(list((work / "results/size_body").glob("*.json"))) == 6
-    assert len(list((work / "results/register_scan").glob("*.ply"))) == 13
-    assert len(list((work / "results/clean_scan").glob("*.ply"))) == 13
+    assert len(list((work / "results/register_scan").glob("*.ply"))) == n_scans
+    assert len(list((work / "results/clean_scan").glob("*.ply"))) == n_scans
     corresponded = sorted((work / "results/correspond_scan").glob("*.ply"))
-    assert len(corresponded) == 13
+    assert len(corresponded) == n_scans
     n_template = json.loads((work / "raw_scans/template/template.json").read_text())["vertices"]
     for ply in corresponded:  # the template's vertex count and order: header says so
         assert f"element vertex {n_template}\n".encode() in ply.read_bytes()[:300]
@@ -156,7 +158,7 @@ def test_library_holds_every_scan_as_offsets_from_the_base(work):
         text=True,
     )
     (mesh,) = json.loads(r.stdout)["meshes"]
-    assert list(mesh["morphTargets"]) == ids[1:] and mesh["morphPositions"] == 12
+    assert list(mesh["morphTargets"]) == ids[1:] and mesh["morphPositions"] == len(ids) - 1
     # the CLI builds the same library from the same corresponded scans
     cli = [sys.executable, "-m", "kimono_pipeline.cli", "build-library", "--out", str(work / "cli_library")]
     assert subprocess.run(cli, cwd=work, capture_output=True).returncode == 0

@@ -6,7 +6,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(workflow.basedir)))
 
 from kimono_pipeline.manifest import validate_config, load_manifest  # noqa: E402
-from kimono_pipeline.report import FIGURE_NAMES  # noqa: E402
+from kimono_pipeline.report import figure_jsons  # noqa: E402
 
 validate_config(config, "config.yaml")
 SCANS = load_manifest(config["manifest"])
@@ -22,9 +22,7 @@ RAW = str(Path(config["manifest"]).parent)
 # committed files, so the report never runs minutes of benchmarks nor reads truth itself.
 # A fixed list; one not measured yet (a first run_all) is left out of the report.
 FIGURE_JSONS = [
-    f
-    for f in (f"benchmarks/figures/{n}.json" for n in FIGURE_NAMES)
-    if Path(workflow.basedir, f).exists()
+    f"benchmarks/figures/{p.name}" for p in figure_jsons(Path(workflow.basedir, "benchmarks/figures"))
 ]
 PACKAGE = sorted(str(p) for p in Path(workflow.basedir, "kimono_pipeline").glob("*.py"))
 
