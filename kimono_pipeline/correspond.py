@@ -17,12 +17,15 @@ any closest-point method), so the garment's own openings anchor it:
    stretch along and across the bolt per part, measured on the current fit (a
    kimono of another size is made of the same rectangles, longer or wider);
    the ASAP term allows a clamped per-face scale beyond it, except along the
-   openings, whose hemmed edges do not stretch. Matches are
+   openings, whose hemmed edges do not stretch; the cuffs and the openings
+   under the arms, the same length in every size, keep the template's edge
+   lengths. Matches are
    point-to-plane, rejected when far, when the normals disagree or when they
    fall on the scan's border; a scan -> template pull moves template edges out
    to where the scan continues. The opening loops are soft landmarks (closest
    point on their labelled scan boundary), except where the opening is
-   narrower than the scanner resolves. The sleeves' bottom folds, which the
+   narrower than the scanner resolves and at the back of the neckline, where
+   the dress form's neck hides the collar's edge. The sleeves' bottom folds, which the
    scan loses, are pushed out to the scan's extreme beneath them (never in).
    Stiffness goes from stiff to soft; each
    level's system is solved by conjugate gradients preconditioned by a
@@ -115,6 +118,22 @@ class CorrespondSettings:
     fold_inset: float = 6.0
     fold_reach: float = 2.5
     fold_round: float = 1.0
+    #: openings whose edges keep the template's length: the sizing gives every
+    #: size the same 袖口 and 身八つ口 + 振り (kimono_tailoring.md), and a hemmed
+    #: edge neither stretches nor gathers. Where the scan closes an opening's
+    #: narrow end, the data pulled those edges in (身八つ口 -10 %, 袖口 -7 %
+    #: short); with them held, over the 13 shipped scans: 3.52 -> 3.32 mm mean,
+    #: 7.81 -> 7.32 p95, 身八つ口 -0.1 %, 袖口 -0.3 % (all seven openings held,
+    #: hem, fold and neckline at their ASAP rest length: 3.32 / 7.34; weight
+    #: 100 or 300 on all seven: 3.40 / 7.46, 3.35 / 7.36)
+    hem_openings: tuple = ("cuff_L", "cuff_R", "underarm_L", "underarm_R")
+    hem_weight: float = 1000.0
+    #: cm: neckline vertices this close to the back of the neck loop (template
+    #: z) are no landmarks. The dress form's neck stands in the back of the
+    #: collar, so the scan's neckline there is where the collar meets the neck
+    #: (1-3 cm below the collar's edge), not the edge itself. 13 shipped scans:
+    #: 3.32 -> 3.29 mm mean, 7.32 -> 7.24 p95, erihaba -9.1 -> +2.9 %
+    neck_back_reach: float = 1.5
 
 
 # ----------------------------------------------------------------------------- loops
@@ -323,6 +342,7 @@ class Corresponder:
         self.scale_lo = np.where(hemmed, self.s.opening_scale_range[0], self.s.scale_range[0])
         self.scale_hi = np.where(hemmed, self.s.opening_scale_range[1], self.s.scale_range[1])
         self._init_sleeve_fold(uv, face_part, part_names)
+        self._init_hems()
         # vertex <- face incidence for area-weighted vertex normals
         self.VF = sp.csr_matrix((np.ones(3 * m), (F_.T.ravel(), np.tile(np.arange(m), 3))), shape=(n, m))
 
@@ -354,6 +374,27 @@ class Corresponder:
         self.group = self.group.ravel()
         self.area = 0.5 * np.linalg.norm(_face_normals(self.V, F), axis=1)
         self.group_area = np.bincount(self.group, self.area)
+
+    def _init_hems(self) -> None:
+        """The edges along :attr:`CorrespondSettings.hem_openings`: ``Dh``
+        ((n, k) signed incidence), ``Lh = Dh Dh^T`` and ``hem_len`` ((k,)
+        template lengths, cm)."""
+        loops = [self.openings[n] for n in self.s.hem_openings if n in self.openings]
+        i = np.concatenate(loops) if loops else np.zeros(0, np.int64)
+        j = np.concatenate([np.roll(L, -1) for L in loops]) if loops else i
+        k, n = len(i), len(self.V)
+        cols = np.r_[np.arange(k), np.arange(k)]
+        self.Dh = sp.csr_matrix((np.r_[np.ones(k), -np.ones(k)], (np.r_[i, j], cols)), shape=(n, k))
+        self.Lh = (self.Dh @ self.Dh.T).tocsc()
+        self.hem_ij = (i, j)
+        self.hem_len = np.linalg.norm(self.V[i] - self.V[j], axis=1)
+
+    def _hem_rhs(self, X: np.ndarray) -> np.ndarray:
+        """Right-hand side of the hem rows: each edge at its template length,
+        in its current direction."""
+        d = X[self.hem_ij[0]] - X[self.hem_ij[1]]
+        d *= (self.hem_len / np.maximum(np.linalg.norm(d, axis=1), 1e-12))[:, None]
+        return self.Dh @ d
 
     def _init_sleeve_fold(self, uv, face_part, part_names) -> None:
         """The sleeve's bottom fold: a sleeve piece runs along the bolt from the
@@ -553,6 +594,10 @@ class Corresponder:
         # a cuff slit, the top of the underarm gap), the scan is closed: those
         # template loop vertices have no boundary to go to
         parts = [self.openings[n][loop_gaps(X[self.openings[n]]) >= s.merge_gap] for n in names]
+        if "neck" in names:
+            k = names.index("neck")
+            z = self.V[self.openings["neck"], 2]
+            parts[k] = parts[k][self.V[parts[k], 2] >= z.min() + s.neck_back_reach]
         lm_idx = np.concatenate(parts)
 
         def landmarks(X, reject):
@@ -576,7 +621,7 @@ class Corresponder:
         border_face = _border_faces(F, len(V))
         n = len(X)
         S = sp.csr_matrix((np.ones(len(lm_idx)), (np.arange(len(lm_idx)), lm_idx)), shape=(len(lm_idx), n))
-        StWS = s.landmark_weight * (S.T @ S).tocsc()
+        StWS = s.landmark_weight * (S.T @ S).tocsc() + s.hem_weight * self.Lh
         eye = sp.identity(n, format="csc")
         rest = None if self.uv is not None else self._rest(X)  # without UV: the affine start's shape
         log.info("correspond: openings %s found; %d landmarks", ",".join(names), len(lm_idx))
@@ -621,6 +666,7 @@ class Corresponder:
                 if self.uv is not None:
                     rest = self._part_rest(X)
                 rhs = ws * self._asap_rhs(X, *rest) + b + s.landmark_weight * (S.T @ landmarks(X, reject))
+                rhs = rhs + s.hem_weight * self._hem_rhs(X)
                 if fold_on:
                     rhs = rhs + s.fold_weight * (Sf.T @ self._fold_targets(X, scan_tree, V, s.fold_reach))
                 X = self._solve_blocks(ws, StWS, A, rhs, X, lu)

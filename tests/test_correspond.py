@@ -27,6 +27,7 @@ from kimono_pipeline.correspond import (
     template_openings,
 )
 from kimono_pipeline.io import write_ply, write_text
+from kimono_pipeline.measure import dimensions
 from kimono_pipeline.register import run as register
 
 RAW = Path(__file__).resolve().parents[1] / "raw_scans"
@@ -105,11 +106,13 @@ def test_template_openings_are_the_garment_openings():
 
 
 @pytest.mark.parametrize(
-    ("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 2.6, 4.9), ("S_7AR", 3.0, 8.4), ("M_long_arm", 5.6, 12.0)]
+    ("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 2.1, 4.0), ("S_7AR", 2.6, 7.0), ("M_long_arm", 5.1, 9.5)]
 )
 def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
-    # measured (benchmarks/correspond_report.py, a6ea55b): L_11AR 2.14 / 4.09 mm, S_7AR 2.60 /
-    # 7.47 mm, M_long_arm 5.06 / 10.75 mm (5.91 / 14.01 while the lower sleeve had its own stretch)
+    # measured (benchmarks/correspond_report.py): L_11AR 1.87 / 3.56 mm, S_7AR 2.32 / 6.24 mm,
+    # M_long_arm 4.63 / 8.60 mm (2.14 / 4.09, 2.60 / 7.47 and 5.06 / 10.75 before the cuffs and
+    # underarm openings kept their length; 5.91 / 14.01 on M_long_arm while the lower sleeve had its
+    # own stretch)
     d = RAW / scan_id
     clean(d, tmp_path / "c.ply", tmp_path / "c.json")
     rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
@@ -123,6 +126,13 @@ def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
     assert fig["surface_distance_cm"]["mean"] < 0.08  # cm; measured 0.050 and 0.060
     assert fig["openings_used"] == ["hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R"]
     assert json.loads((tmp_path / "x.json").read_text())["unit"] == "cm"
+    # the openings the sizing makes the same in every size, measured on the corresponded mesh:
+    # within 0.5 % on these three scans; 5-18 % short while the scan's closed ends pulled them in
+    with np.load(TEMPLATE / "template.npz") as t:
+        got = dimensions(X, {k: t[f"edges_{k}"] for k in ("miyatsuguchi", "sodeguchi")})
+    want = json.loads((d / "truth" / "dimensions.json").read_text())
+    for k, v in got.items():
+        assert v == pytest.approx(want[k], rel=0.01), k
 
 
 def test_same_scan_in_metres_and_turned_gives_the_same_mesh(tmp_path):
