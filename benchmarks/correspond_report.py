@@ -23,12 +23,14 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
+import yaml
 
 from kimono_pipeline.clean import run as clean
 from kimono_pipeline.correspond import Corresponder
 from kimono_pipeline.manifest import load_manifest
 from kimono_pipeline.measure import UV_EDGE_SETS, dimensions
 from kimono_pipeline.register import run as register
+from kimono_pipeline.sizing import body_dimensions
 
 RAW = Path("raw_scans")
 
@@ -55,7 +57,12 @@ def main():
         TV, TF, fp, names = t["V"], t["F"], t["face_part"], [str(p) for p in t["part_names"]]
         uv = t["uv_corners"]
         edges = {k[6:]: t[k] for k in t.files if k.startswith("edges_") and k[6:] not in UV_EDGE_SETS}
-    co = Corresponder(TV, TF, fp, names, uv)  # the same settings as correspond.run
+        template_dims = json.loads(str(t["dims_json"]))
+    cfg = yaml.safe_load(Path("config.yaml").read_text())["sizing"]
+    sizing = {"bolt_width": cfg["bolt_width"], "formulas": cfg.get("formulas", {})}
+    # the same settings as correspond.run; each scan's sizing from its manifest row, as the workflow does
+    co = Corresponder(TV, TF, fp, names, uv, template_dims=template_dims)
+    rows_by_id = {r["id"]: r for r in load_manifest(RAW / "manifest.tsv")}
     rows, times = [], []
     ids = a.only.split(",") if a.only else [r["id"] for r in load_manifest(RAW / "manifest.tsv")]
     with tempfile.TemporaryDirectory() as tmp:
@@ -67,7 +74,7 @@ def main():
             m = trimesh.load(tmp / "r.ply", process=False)
             V, F = np.asarray(m.vertices, float), np.asarray(m.faces)
             t0 = time.perf_counter()
-            X, fig = co.fit(V, F)
+            X, fig = co.fit(V, F, dims=body_dimensions(rows_by_id[sid], **sizing))
             times.append(time.perf_counter() - t0)
             true = truth_in_registered_frame(d, rfig)
             true_dims = json.loads((d / "truth" / "dimensions.json").read_text())

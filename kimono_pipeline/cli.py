@@ -73,14 +73,18 @@ def main(argv=None) -> int:
     p.add_argument("--template", default="raw_scans/template")
     p.add_argument("--out", required=True, help="writes clean.ply/.json and registered.ply, register.json")
 
+    sized = "the sizing of its meta.yaml's body_cm gives the pieces' stretch"
     p = sub.add_parser("correspond-scan", help="template deformed onto a registered scan (cm)")
     p.add_argument("--registered", required=True, help="registered scan PLY (cm, template frame)")
+    p.add_argument("--scan", help=f"the scan directory it came from: {sized} (default: measured on the fit)")
     p.add_argument("--template", default="raw_scans/template")
+    p.add_argument("--config", help="config.yaml whose sizing: is used (default: the standard sizing)")
     p.add_argument("--out", required=True, help="writes corresponded.ply and correspond.json")
 
     p = sub.add_parser("process-scan", help="clean, register and correspond one scan directory")
-    p.add_argument("--scan", required=True, help="scan directory (scan.ply, meta.yaml)")
+    p.add_argument("--scan", required=True, help=f"scan directory (scan.ply, meta.yaml); {sized}")
     p.add_argument("--template", default="raw_scans/template")
+    p.add_argument("--config", help="config.yaml whose sizing: is used (default: the standard sizing)")
     p.add_argument(
         "--out",
         required=True,
@@ -289,7 +293,23 @@ def _dispatch(a) -> int:
         from pathlib import Path
 
         from .correspond import run as run_correspond
+        from .manifest import ManifestError, load_config, meta_body
+        from .sizing import body_dimensions
 
+        body = meta_body(a.scan) if a.scan else None
+        sizing = {}
+        if a.config:
+            cfg = load_config(a.config)["sizing"]
+            sizing = {"bolt_width": cfg["bolt_width"], "formulas": cfg.get("formulas", {})}
+        if body is not None:
+            try:
+                body_dimensions(body, **sizing)
+            except ValueError as exc:
+                raise ManifestError(f"{Path(a.scan) / 'meta.yaml'}: field 'body_cm': {exc}") from None
+        else:
+            log.warning(
+                "%s: no body_cm in meta.yaml: every stretch is measured on the fit", a.scan or a.registered
+            )
         with _staged(a.out) as out:
             registered = Path(a.registered) if a.cmd == "correspond-scan" else out / "registered.ply"
             if a.cmd == "process-scan":
@@ -301,8 +321,15 @@ def _dispatch(a) -> int:
                 log.info("process-scan: 2/3 register")
                 run_register(a.scan, a.template, registered, out / "register.json", ply=out / "clean.ply")
                 log.info("process-scan: 3/3 correspond")
-            fig = run_correspond(registered, a.template, out / "corresponded.ply", out / "correspond.json")
-        print(json.dumps({k: fig[k] for k in ("surface_distance_cm", "openings_used")}))
+            fig = run_correspond(
+                registered,
+                a.template,
+                out / "corresponded.ply",
+                out / "correspond.json",
+                body=body,
+                sizing=sizing,
+            )
+        print(json.dumps({k: fig[k] for k in ("surface_distance_cm", "openings_used", "sized_stretch")}))
         return 0
     if a.cmd == "fit":
         from pathlib import Path

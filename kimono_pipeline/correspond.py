@@ -14,8 +14,11 @@ any closest-point method), so the garment's own openings anchor it:
 2. **Affine start**: the template is fitted by an affine to the labelled
    boundary (closest points, relabelled twice as it gets closer).
 3. **ASAP fit** of the scan surface. The rest shape is the template with a
-   stretch along and across the bolt per part, measured on the current fit (a
-   kimono of another size is made of the same rectangles, longer or wider);
+   stretch along and across the bolt per part (a kimono of another size is
+   made of the same rectangles, longer or wider): for the sleeves, the okumi
+   and the skirt, the ratio of the scan's tailoring dimensions (the sizing of
+   the body it was tailored for) to the template's; for the other parts, or
+   without a body, measured on the current fit;
    the ASAP term allows a clamped per-face scale beyond it, except along the
    openings, whose hemmed edges do not stretch; the cuffs and the openings
    under the arms, the same length in every size, keep the template's edge
@@ -53,6 +56,24 @@ log = logging.getLogger(__name__)
 
 #: The openings used as landmarks (named by :func:`template_openings`).
 OPENINGS = ("hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R")
+
+#: Stretch groups whose stretch the scan's tailoring dimensions give: a piece
+#: of another size is the same rectangle cut to that size. Rows: part-name
+#: prefix, component (None: any; "skirt": the hem's), the dimensions across the
+#: bolt (u) and along it (v); the group's stretch is the ratio of their sums,
+#: scan over template. The sleeve is sodehaba wide and 2 x sodetake long, the
+#: okumi okumihaba wide and the body's length; the skirt's panel is maehaba
+#: wide in front and ushirohaba at the back. The upper body, the ohashori band
+#: and the collar change with several dimensions at once, so their stretch is
+#: measured on the fit. 13 shipped scans: 3.29 -> 2.81 mm mean, 7.24 -> 6.92
+#: p95 (sleeves and okumi alone: 3.17 / 7.05); with the measured stretch
+#: clamped to 2 % or 5 % around these instead of set to them, 3.09 and 3.25
+#: (the measured stretch follows the fit's own errors)
+SIZED_STRETCH = (
+    ("sode", None, ("sodehaba",), ("sodetake",)),
+    ("okumi", None, ("okumihaba",), ("mitake",)),
+    ("migoro", "skirt", ("maehaba", "ushirohaba"), ("mitake",)),
+)
 
 
 class CorrespondError(ValueError):
@@ -304,12 +325,23 @@ class Corresponder:
     part_names : sequence of str
     """
 
-    def __init__(self, V, F, face_part, part_names, uv=None, *, settings: CorrespondSettings | None = None):
+    def __init__(
+        self,
+        V,
+        F,
+        face_part,
+        part_names,
+        uv=None,
+        *,
+        settings: CorrespondSettings | None = None,
+        template_dims: dict | None = None,
+    ):
         from .arap import _cot_weights  # noqa: PLC0415
 
         self.V = np.asarray(V, float)
         self.F = np.asarray(F, np.int64)
         self.s = settings or CorrespondSettings()
+        self.template_dims = template_dims
         self.openings = template_openings(self.V, self.F, face_part, part_names)
         n, F_ = len(self.V), self.F
         self.w = _cot_weights(self.V[F_])  # (m, 3): weight k is of the edge opposite corner k
@@ -360,7 +392,8 @@ class Corresponder:
         self.duv_inv = np.linalg.inv(self.duv[:, 1:].transpose(0, 2, 1))  # (m, 2, 2)
         self.J0 = self._jacobian(self.V)  # (m, 3, 2): template UV -> 3D
         self.J0n = np.linalg.norm(self.J0, axis=1)  # (m, 2)
-        comp = vertex_components(F, len(self.V))[F[:, 0]]
+        vcomp = vertex_components(F, len(self.V))
+        comp = vcomp[F[:, 0]]
         key = np.asarray(face_part) * (comp.max() + 1) + comp
         # the ohashori's outer layer changes its height between sizes far more
         # than the bodice above it: faces below ohashori_band_top form groups of
@@ -370,8 +403,13 @@ class Corresponder:
         sleeves = [i for i, n in enumerate(part_names) if str(n).startswith("sode")]
         sleeve = np.isin(np.asarray(face_part), sleeves)
         key = key * 2 + ((self.V[F].mean(axis=1)[:, 1] < self.s.ohashori_band_top) & ~sleeve)
-        _, self.group = np.unique(key, return_inverse=True)
+        _, first, self.group = np.unique(key, return_index=True, return_inverse=True)
         self.group = self.group.ravel()
+        names = [str(n) for n in part_names]
+        self.group_name = [
+            names[face_part[f]] + ("/skirt" if comp[f] == vcomp[self.openings["hem"][0]] else "")
+            for f in first
+        ]
         self.area = 0.5 * np.linalg.norm(_face_normals(self.V, F), axis=1)
         self.group_area = np.bincount(self.group, self.area)
 
@@ -458,9 +496,28 @@ class Corresponder:
     def _jacobian(self, X: np.ndarray) -> np.ndarray:
         return _edge_slots(X, self.F)[:, 1:].transpose(0, 2, 1) @ self.duv_inv  # (m, 3, 2)
 
-    def _part_rest(self, X: np.ndarray):
+    def sized_stretch(self, dims: dict | None) -> np.ndarray:
+        """(g, 2) float: the u and v stretch of each stretch group that the
+        scan's tailoring dimensions ``dims`` (cm) give (:data:`SIZED_STRETCH`),
+        NaN where they give none (or no ``dims``, template dimensions or UV)."""
+        out = np.full((len(self.group_area) if self.uv is not None else 0, 2), np.nan)
+        if dims is None or self.uv is None or self.template_dims is None:
+            return out
+        for prefix, comp, across, along in SIZED_STRETCH:
+            for keys in (across, along):
+                missing = [k for k in keys if k not in dims or k not in self.template_dims]
+                if missing:
+                    raise CorrespondError(f"dims: no {missing[0]!r} (cm) for the {prefix} pieces' stretch")
+            r = [sum(dims[k] for k in ks) / sum(self.template_dims[k] for k in ks) for ks in (across, along)]
+            for g, name in enumerate(self.group_name):
+                if name.startswith(prefix) and (comp is None or name.endswith("/" + comp)):
+                    out[g] = r
+        return out
+
+    def _part_rest(self, X: np.ndarray, sized: np.ndarray | None = None):
         """ASAP rest shape: the template with each stretch group's u and v
-        stretch measured on ``X`` (area-weighted mean over the group, clamped).
+        stretch measured on ``X`` (area-weighted mean over the group, clamped),
+        or ``sized`` ((g, 2), :meth:`sized_stretch`) where that is not NaN.
 
         A stretch linear in the bolt position measured worse (4.35 against
         4.15 mm on the 11 shipped scans): it follows the fit's own errors.
@@ -468,7 +525,10 @@ class Corresponder:
         r = np.linalg.norm(self._jacobian(X), axis=1) / self.J0n  # (m, 2)
         ng = len(self.group_area)
         ab = np.stack([np.bincount(self.group, self.area * r[:, i], ng) for i in range(2)], 1)
-        ab = np.clip(ab / self.group_area[:, None], *self.s.part_stretch_range)[self.group]
+        ab = np.clip(ab / self.group_area[:, None], *self.s.part_stretch_range)
+        if sized is not None:
+            ab = np.where(np.isnan(sized), ab, sized)
+        ab = ab[self.group]
         dp = np.einsum("mij,mkj->mki", self.J0, self.duv * ab[:, None, :])
         return dp, np.einsum("mk,mki,mki->m", self.w, dp, dp)
 
@@ -550,13 +610,19 @@ class Corresponder:
         e = (self.w * scale[:, None])[..., None] * Rdp  # (m, 3, 3)
         return self.D @ e.transpose(1, 0, 2).reshape(-1, 3)
 
-    def fit(self, V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, dict]:
-        """Deform the template onto scan (``V`` (k, 3) cm, ``F``); returns (X (n, 3), figures)."""
+    def fit(self, V: np.ndarray, F: np.ndarray, *, dims: dict | None = None) -> tuple[np.ndarray, dict]:
+        """Deform the template onto scan (``V`` (k, 3) cm, ``F``); returns (X (n, 3), figures).
+
+        ``dims``: the tailoring dimensions (cm) of the scanned kimono, which
+        give the stretch of the pieces :data:`SIZED_STRETCH` names; without
+        them every stretch is measured on the fit.
+        """
         import open3d as o3d  # noqa: PLC0415 (heavy)
 
         s = self.s
         V = np.asarray(V, float)
         F = np.asarray(F, np.int64)
+        sized = self.sized_stretch(dims)
         # start: the template stretched to the scan's height above the floor
         # (both hems are worn just above it; the girths differ far less)
         floor = self.V[:, 1].min()
@@ -664,7 +730,7 @@ class Corresponder:
                 A = A + s.damping * np.eye(3)
                 b = b + s.damping * X
                 if self.uv is not None:
-                    rest = self._part_rest(X)
+                    rest = self._part_rest(X, sized)
                 rhs = ws * self._asap_rhs(X, *rest) + b + s.landmark_weight * (S.T @ landmarks(X, reject))
                 rhs = rhs + s.hem_weight * self._hem_rhs(X)
                 if fold_on:
@@ -689,6 +755,10 @@ class Corresponder:
                 for i, n in enumerate(names)
             },
             "openings_used": names,
+            "sized_stretch": {
+                self.group_name[g]: [float(r) for r in sized[g]]
+                for g in np.flatnonzero(~np.isnan(sized[:, 0]))
+            },
             "landmarks": int(len(lm_idx)),
             "surface_distance_cm": _stats(dist),
             "edge_stretch": _edge_stretch(self.V, X, self.F),
@@ -743,14 +813,34 @@ def _edge_stretch(V0: np.ndarray, X: np.ndarray, F: np.ndarray) -> dict:
     return {"p5": float(p5), "median": float(med), "p95": float(p95)}
 
 
-def correspond(template_V, template_F, face_part, part_names, V, F, *, uv=None, settings=None):
-    """One call: the template's vertices ((n, 3), cm) on scan ``V``, ``F`` and the figures."""
-    return Corresponder(template_V, template_F, face_part, part_names, uv, settings=settings).fit(V, F)
+def correspond(
+    template_V,
+    template_F,
+    face_part,
+    part_names,
+    V,
+    F,
+    *,
+    uv=None,
+    settings=None,
+    dims=None,
+    template_dims=None,
+):
+    """One call: the template's vertices ((n, 3), cm) on scan ``V``, ``F`` and the
+    figures; ``dims`` and ``template_dims`` (cm) as in :meth:`Corresponder.fit`."""
+    co = Corresponder(
+        template_V, template_F, face_part, part_names, uv, settings=settings, template_dims=template_dims
+    )
+    return co.fit(V, F, dims=dims)
 
 
-def run(registered_ply, template_dir, out_ply, out_json, **settings) -> dict:
+def run(registered_ply, template_dir, out_ply, out_json, *, body=None, sizing=None, **settings) -> dict:
     """Stage ``correspond_scan``: registered scan (cm, template frame) -> the
     template's vertices on it (PLY in the template's vertex order, cm) + figures JSON.
+
+    ``body``: the measurements (cm) the scanned kimono was tailored for; its
+    tailoring dimensions (:func:`kimono_pipeline.sizing.tailoring_dimensions`
+    with ``sizing``: ``bolt_width``, ``formulas``) give the pieces' stretch.
 
     Raises :class:`CorrespondError` naming the file when an opening is missing
     or the fit stays far from the scan; nothing is written then.
@@ -762,8 +852,24 @@ def run(registered_ply, template_dir, out_ply, out_json, **settings) -> dict:
     t = load_template(template_dir)
     TV, TF, fp, names, uv = t["V"], t["F"], t["face_part"], t["part_names"], t["uv_corners"]
     max_mean = settings.pop("max_surface_distance", 0.5)
+    dims = None
+    if body is not None:
+        from .sizing import body_dimensions  # noqa: PLC0415
+
+        dims = body_dimensions(body, **(sizing or {}))
     try:
-        X, fig = correspond(TV, TF, fp, names, V, F, uv=uv, settings=CorrespondSettings(**settings))
+        X, fig = correspond(
+            TV,
+            TF,
+            fp,
+            names,
+            V,
+            F,
+            uv=uv,
+            settings=CorrespondSettings(**settings),
+            dims=dims,
+            template_dims=t["dims"],
+        )
     except CorrespondError as exc:
         raise CorrespondError(f"{registered_ply}: {exc}") from None
     if fig["surface_distance_cm"]["mean"] > max_mean:

@@ -210,12 +210,9 @@ class Fitter:
 
     def tailoring(self, body: dict) -> dict:
         """Tailoring dimensions (cm) of ``body`` with this fitter's sizing options."""
-        from .sizing import tailoring_dimensions  # noqa: PLC0415
+        from .sizing import body_dimensions  # noqa: PLC0415
 
-        keys = ("height", "bust", "waist", "hip", "yuki", "neck")
-        return tailoring_dimensions(
-            **{k: float(body[k]) for k in keys if body.get(k) is not None}, **self.sizing
-        )
+        return body_dimensions(body, **self.sizing)
 
     def _init_correction(self, E: np.ndarray) -> None:
         """Green's functions of ``K = L^T L + eps I`` at the edge-set vertices."""

@@ -135,6 +135,31 @@ def load_meta(scan_dir) -> dict:
     return meta
 
 
+def meta_body(scan_dir) -> dict | None:
+    """The body measurements (cm) of meta.yaml's ``body_cm``, the body the
+    scanned kimono was tailored for; None when meta.yaml has none."""
+    meta = load_meta(scan_dir)
+    body = meta.get("body_cm")
+    if body is None:
+        return None
+    path = Path(scan_dir) / "meta.yaml"
+    if not isinstance(body, dict):
+        raise ManifestError(
+            f"{path}: field 'body_cm': expected a mapping of measurements in cm (height: 158, ...)"
+        )
+    out = {}
+    for k in (*NUMERIC, "neck"):
+        v = body.get(k)
+        if v is None:
+            if k in ("yuki", "neck"):
+                continue
+            raise ManifestError(f"{path}: field 'body_cm.{k}' missing (cm)")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or v != v:
+            raise ManifestError(f"{path}: field 'body_cm.{k}': expected a number of cm, got {v!r}")
+        out[k] = float(v)
+    return out
+
+
 def load_ply(ply, error=None):
     """``(mesh, V (n, 3) float, F (m, 3) int)`` of a PLY, loaded with
     ``process=False``; a missing, unreadable, empty or non-finite file raises

@@ -293,13 +293,22 @@ def _max_hip() -> float:
     return (2 * 6.0 + 1.0 + 4 * SUN - MIN_WRAP_EASE) / 0.25
 
 
+#: The body measurements (cm) :func:`tailoring_dimensions` takes.
+MEASUREMENTS = ("height", "bust", "waist", "hip", "yuki", "neck")
+
+
+def body_dimensions(body: dict, *, bolt_width: float = BOLT_WIDTH, formulas: dict | None = None) -> dict:
+    """:func:`tailoring_dimensions` of a body mapping (other keys such as
+    ``name`` and measurements given as None are left out)."""
+    measures = {k: float(body[k]) for k in MEASUREMENTS if body.get(k) is not None}
+    return tailoring_dimensions(**measures, formulas=formulas, bolt_width=bolt_width)
+
+
 def run(body: dict, out_json, *, bolt_width: float = BOLT_WIDTH, formulas: dict | None = None):
     """Stage ``size_body``: a config body -> its tailoring dimensions JSON (cm)."""
     from .io import write_json  # noqa: PLC0415
 
-    measures = {
-        k: body[k] for k in ("height", "bust", "waist", "hip", "yuki", "neck") if body.get(k) is not None
-    }
+    measures = {k: body[k] for k in MEASUREMENTS if body.get(k) is not None}
     try:
         dims = tailoring_dimensions(**measures, formulas=formulas, bolt_width=bolt_width)
     except SizingError as exc:

@@ -178,6 +178,18 @@ def meta_invalid_yaml(tmp, _):
     return _stage("process-scan", d, tmp, f"{d}/meta.yaml: not valid YAML: ", "(line ")
 
 
+def meta_body_not_a_number(tmp, _):
+    d = _scan(tmp, meta=lambda m: m.replace("hip: 91.0", 'hip: "wide"'))
+    return _stage(
+        "process-scan", d, tmp, f"{d}/meta.yaml: field 'body_cm.hip': expected a number of cm, got 'wide'"
+    )
+
+
+def meta_body_beyond_the_bolt(tmp, _):
+    d = _scan(tmp, meta=lambda m: m.replace("hip: 91.0", "hip: 140.0"))
+    return _stage("process-scan", d, tmp, f"{d}/meta.yaml: field 'body_cm': ", "hip")
+
+
 def scan_directory_missing(tmp, _):
     d = tmp / "no_such_scan"
     return _stage("process-scan", d, tmp, f"{d}: scan directory not found", "scan.ply and meta.yaml")
@@ -432,6 +444,8 @@ CASES = [
     meta_missing,
     meta_not_a_mapping,
     meta_invalid_yaml,
+    meta_body_not_a_number,
+    meta_body_beyond_the_bolt,
     scan_directory_missing,
     sizing_negative_height,
     sizing_bust_over_3x_height,

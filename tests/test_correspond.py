@@ -27,6 +27,7 @@ from kimono_pipeline.correspond import (
     template_openings,
 )
 from kimono_pipeline.io import write_ply, write_text
+from kimono_pipeline.manifest import load_manifest
 from kimono_pipeline.measure import dimensions
 from kimono_pipeline.register import run as register
 
@@ -106,17 +107,18 @@ def test_template_openings_are_the_garment_openings():
 
 
 @pytest.mark.parametrize(
-    ("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 2.1, 4.0), ("S_7AR", 2.6, 7.0), ("M_long_arm", 5.1, 9.5)]
+    ("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 1.9, 3.5), ("S_7AR", 2.4, 6.4), ("M_long_arm", 4.0, 8.8)]
 )
 def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
-    # measured (benchmarks/correspond_report.py): L_11AR 1.87 / 3.56 mm, S_7AR 2.32 / 6.24 mm,
-    # M_long_arm 4.63 / 8.60 mm (2.14 / 4.09, 2.60 / 7.47 and 5.06 / 10.75 before the cuffs and
-    # underarm openings kept their length; 5.91 / 14.01 on M_long_arm while the lower sleeve had its
-    # own stretch)
+    # measured (benchmarks/correspond_report.py): L_11AR 1.66 / 3.16 mm, S_7AR 2.18 / 5.96 mm,
+    # M_long_arm 3.66 / 8.11 mm; without the sizing's stretch 1.87 / 3.56, 2.32 / 6.24 and
+    # 4.63 / 8.60; before the cuffs and underarm openings kept their length 2.14 / 4.09,
+    # 2.60 / 7.47 and 5.06 / 10.75
     d = RAW / scan_id
     clean(d, tmp_path / "c.ply", tmp_path / "c.json")
     rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
-    fig = run(tmp_path / "r.ply", TEMPLATE, tmp_path / "x.ply", tmp_path / "x.json")
+    body = next(r for r in load_manifest(RAW / "manifest.tsv") if r["id"] == scan_id)
+    fig = run(tmp_path / "r.ply", TEMPLATE, tmp_path / "x.ply", tmp_path / "x.json", body=body)
     X = np.asarray(trimesh.load(tmp_path / "x.ply", process=False).vertices, float)
     pose = np.array(json.loads((d / "truth" / "pose.json").read_text())["matrix"])
     C = np.array(rfig["matrix_scan_to_template"]) @ pose
@@ -125,6 +127,8 @@ def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
     assert e.mean() < mean_mm and np.percentile(e, 95) < p95_mm
     assert fig["surface_distance_cm"]["mean"] < 0.08  # cm; measured 0.050 and 0.060
     assert fig["openings_used"] == ["hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R"]
+    sized = fig["sized_stretch"]
+    assert sorted(sized) == ["migoro_L/skirt", "migoro_R/skirt", "okumi_L/skirt", "sode_L", "sode_R"]
     assert json.loads((tmp_path / "x.json").read_text())["unit"] == "cm"
     # the openings the sizing makes the same in every size, measured on the corresponded mesh:
     # within 0.5 % on these three scans; 5-18 % short while the scan's closed ends pulled them in
@@ -239,3 +243,38 @@ def test_holes_and_remeshing_give_the_same_mesh(tmp_path, change):
     A = trimesh.load(tmp_path / "a" / "corresponded.ply", process=False).vertices
     B = trimesh.load(tmp_path / "b" / "corresponded.ply", process=False).vertices
     assert np.linalg.norm(A - B, axis=1).mean() < 0.2  # cm
+
+
+def test_sized_stretch_is_the_true_pieces_stretch():
+    """The stretch the sizing gives each piece against the generator's true UVs
+    of that size (area-weighted ratio of UV extents per stretch group)."""
+    from kimono_pipeline.correspond import Corresponder
+    from kimono_pipeline.sizing import body_dimensions
+
+    with np.load(TEMPLATE / "template.npz") as t:
+        TV, TF, fp, names, uv = (
+            t["V"],
+            t["F"],
+            t["face_part"],
+            [str(p) for p in t["part_names"]],
+            t["uv_corners"],
+        )
+        tdims = json.loads(str(t["dims_json"]))
+    co = Corresponder(TV, TF, fp, names, uv, template_dims=tdims)
+    base = co.sized_stretch(tdims)
+    sized = ~np.isnan(base[:, 0])
+    assert sized.sum() == 5 and np.all(base[sized] == 1.0)
+    assert np.isnan(co.sized_stretch(None)).all()
+    rows = {r["id"]: r for r in load_manifest(RAW / "manifest.tsv")}
+    for sid in ("LL_15AR", "petite_7AP", "tall_9AT"):
+        got = co.sized_stretch(body_dimensions(rows[sid]))
+        U = np.load(RAW / sid / "truth" / "uv_corners.npy")
+        dU = U[:, [1, 2, 0]] - U[:, [2, 0, 1]]
+        for g in np.flatnonzero(sized):
+            m = co.group == g
+            for ax in (0, 1):
+                d0, d1 = np.abs(co.duv[m][:, :, ax]).sum(1), np.abs(dU[m][:, :, ax]).sum(1)
+                ok = d0 > 1e-6
+                true = (co.area[m][ok] * d1[ok] / d0[ok]).sum() / co.area[m][ok].sum()
+                # measured: within 0.007 (the skirt's front and back widen by maehaba and ushirohaba apart)
+                assert got[g, ax] == pytest.approx(true, abs=0.01), (sid, co.group_name[g], ax)

@@ -5,7 +5,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(workflow.basedir)))
 
-from kimono_pipeline.manifest import validate_config, load_manifest  # noqa: E402
+from kimono_pipeline.manifest import NUMERIC as BODY_FIELDS, validate_config, load_manifest  # noqa: E402
 from kimono_pipeline.report import figure_jsons  # noqa: E402
 
 validate_config(config, "config.yaml")
@@ -48,3 +48,8 @@ def body_params(wildcards):
 
 def scan_row(wildcards):
     return next(r for r in SCANS if r["id"] == wildcards.scan)
+
+
+def scan_body(wildcards):
+    row = scan_row(wildcards)
+    return {k: row[k] for k in BODY_FIELDS if row.get(k) is not None}

@@ -87,5 +87,11 @@ rule correspond_scan:
     params:
         template_dir=config["template"],
         settings=config["correspond"],
+        # the body the scanned kimono was tailored for: its sizing gives the pieces' stretch
+        body=scan_body,
+        sizing={
+            "bolt_width": config["sizing"]["bolt_width"],
+            "formulas": config["sizing"].get("formulas", {}),
+        },
     script:
         "../scripts/correspond_scan.py"

@@ -8,6 +8,8 @@ fig = run(
     snakemake.params.template_dir,
     snakemake.output.ply,
     snakemake.output.figures,
+    body=dict(snakemake.params.body),
+    sizing=dict(snakemake.params.sizing),
     **dict(snakemake.params.settings),
 )
 logging.info(
