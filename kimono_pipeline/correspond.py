@@ -19,8 +19,9 @@ any closest-point method), so the garment's own openings anchor it:
    and the skirt, the ratio of the scan's tailoring dimensions (the sizing of
    the body it was tailored for) to the template's; for the other parts, or
    without a body, measured on the current fit;
-   the ASAP term allows a clamped per-face scale beyond it, except along the
-   openings, whose hemmed edges do not stretch; the cuffs and the openings
+   the ASAP term's per-face scale beyond it is clamped (by default to none:
+   an ARAP term), and along the openings, whose hemmed edges do not stretch,
+   there is none; the cuffs and the openings
    under the arms, the same length in every size, keep the template's edge
    lengths. Matches are
    point-to-plane, rejected when far, when the normals disagree or when they
@@ -60,19 +61,23 @@ OPENINGS = ("hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R
 #: Stretch groups whose stretch the scan's tailoring dimensions give: a piece
 #: of another size is the same rectangle cut to that size. Rows: part-name
 #: prefix, component (None: any; "skirt": the hem's), the dimensions across the
-#: bolt (u) and along it (v); the group's stretch is the ratio of their sums,
-#: scan over template. The sleeve is sodehaba wide and 2 x sodetake long, the
-#: okumi okumihaba wide and the body's length; the skirt's panel is maehaba
-#: wide in front and ushirohaba at the back. The upper body, the ohashori band
-#: and the collar change with several dimensions at once, so their stretch is
-#: measured on the fit. 13 shipped scans: 3.29 -> 2.81 mm mean, 7.24 -> 6.92
+#: bolt (u) and along it (v; none: measured on the fit); the group's stretch is
+#: the ratio of their sums, scan over template. The sleeve is sodehaba wide and
+#: 2 x sodetake long, the okumi okumihaba wide and the body's length; the
+#: skirt's panel is maehaba wide in front and ushirohaba at the back; the
+#: collar is 2 x erihaba wide (its length follows the neckline). The upper
+#: body and the ohashori band change with several dimensions at once, so their
+#: stretch is measured on the fit. 13 shipped scans: 3.29 -> 2.81 mm mean, 7.24 -> 6.92
 #: p95 (sleeves and okumi alone: 3.17 / 7.05); with the measured stretch
 #: clamped to 2 % or 5 % around these instead of set to them, 3.09 and 3.25
-#: (the measured stretch follows the fit's own errors)
+#: (the measured stretch follows the fit's own errors). The collar's width:
+#: 2.81 -> 2.78 mm, 6.92 -> 6.89, erihaba's worst 10.8 -> 6.0 %
 SIZED_STRETCH = (
     ("sode", None, ("sodehaba",), ("sodetake",)),
     ("okumi", None, ("okumihaba",), ("mitake",)),
     ("migoro", "skirt", ("maehaba", "ushirohaba"), ("mitake",)),
+    ("eri", None, ("erihaba",), ()),
+    ("tomoeri", None, ("erihaba",), ()),
 )
 
 
@@ -112,10 +117,15 @@ class CorrespondSettings:
     coverage: float = 0.8  # weight of the scan -> template pull
     coverage_points: float = 2.0  # scan points per vertex that make the pull fully trusted
     coverage_samples_per_vertex: int = 2  # scan points used per template vertex
-    scale_range: tuple = (0.85, 1.2)  # per-face scale the ASAP term allows
+    #: per-face scale the ASAP term allows beyond the rest's stretch. None (an
+    #: ARAP term) since the sizing gives the pieces' stretch; 13 shipped scans,
+    #: mean / p95: (0.85, 1.2) 2.78 / 6.89 mm, (0.95, 1.05) 2.77 / 6.89, none
+    #: 2.71 / 6.19 (a per-face scale follows the fit's errors, as the measured
+    #: stretch does)
+    scale_range: tuple = (1.0, 1.0)
     #: ... and on faces with a vertex on an opening: the edge of an opening is
-    #: hemmed and keeps its part's stretch (13 shipped scans, with whole sleeves:
-    #: 3.65 -> 3.60 mm mean, 8.18 -> 8.06 p95)
+    #: hemmed and keeps its part's stretch (13 shipped scans, with whole sleeves
+    #: and scale_range (0.85, 1.2): 3.65 -> 3.60 mm mean, 8.18 -> 8.06 p95)
     opening_scale_range: tuple = (1.0, 1.0)
     loop_smoothing: float = 0.5  # cm, Gaussian along a scan loop
     affine_iterations: int = 10
@@ -402,13 +412,14 @@ class Corresponder:
         # sleeves, 13 shipped scans: 3.85 -> 3.65 mm mean, 8.53 -> 8.18 p95)
         sleeves = [i for i, n in enumerate(part_names) if str(n).startswith("sode")]
         sleeve = np.isin(np.asarray(face_part), sleeves)
-        key = key * 2 + ((self.V[F].mean(axis=1)[:, 1] < self.s.ohashori_band_top) & ~sleeve)
-        _, first, self.group = np.unique(key, return_index=True, return_inverse=True)
+        band = (self.V[F].mean(axis=1)[:, 1] < self.s.ohashori_band_top) & ~sleeve
+        _, first, self.group = np.unique(key * 2 + band, return_index=True, return_inverse=True)
         self.group = self.group.ravel()
         names = [str(n) for n in part_names]
+        skirt = comp == vcomp[self.openings["hem"][0]]
+        #: "part", "part/skirt" (the hem's component) or "part/band" (the ohashori band)
         self.group_name = [
-            names[face_part[f]] + ("/skirt" if comp[f] == vcomp[self.openings["hem"][0]] else "")
-            for f in first
+            names[face_part[f]] + ("/skirt" if skirt[f] else "/band" if band[f] else "") for f in first
         ]
         self.area = 0.5 * np.linalg.norm(_face_normals(self.V, F), axis=1)
         self.group_area = np.bincount(self.group, self.area)
@@ -508,7 +519,10 @@ class Corresponder:
                 missing = [k for k in keys if k not in dims or k not in self.template_dims]
                 if missing:
                     raise CorrespondError(f"dims: no {missing[0]!r} (cm) for the {prefix} pieces' stretch")
-            r = [sum(dims[k] for k in ks) / sum(self.template_dims[k] for k in ks) for ks in (across, along)]
+            r = [
+                sum(dims[k] for k in ks) / sum(self.template_dims[k] for k in ks) if ks else np.nan
+                for ks in (across, along)
+            ]
             for g, name in enumerate(self.group_name):
                 if name.startswith(prefix) and (comp is None or name.endswith("/" + comp)):
                     out[g] = r
@@ -755,9 +769,10 @@ class Corresponder:
                 for i, n in enumerate(names)
             },
             "openings_used": names,
+            # u, v; None: measured on the fit
             "sized_stretch": {
-                self.group_name[g]: [float(r) for r in sized[g]]
-                for g in np.flatnonzero(~np.isnan(sized[:, 0]))
+                self.group_name[g]: [None if np.isnan(r) else float(r) for r in sized[g]]
+                for g in np.flatnonzero(~np.isnan(sized).all(axis=1))
             },
             "landmarks": int(len(lm_idx)),
             "surface_distance_cm": _stats(dist),

@@ -107,13 +107,13 @@ def test_template_openings_are_the_garment_openings():
 
 
 @pytest.mark.parametrize(
-    ("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 1.9, 3.5), ("S_7AR", 2.4, 6.4), ("M_long_arm", 4.0, 8.8)]
+    ("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 1.9, 3.4), ("S_7AR", 2.1, 5.5), ("M_long_arm", 3.7, 8.2)]
 )
 def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
-    # measured (benchmarks/correspond_report.py): L_11AR 1.66 / 3.16 mm, S_7AR 2.18 / 5.96 mm,
-    # M_long_arm 3.66 / 8.11 mm; without the sizing's stretch 1.87 / 3.56, 2.32 / 6.24 and
-    # 4.63 / 8.60; before the cuffs and underarm openings kept their length 2.14 / 4.09,
-    # 2.60 / 7.47 and 5.06 / 10.75
+    # measured (benchmarks/correspond_report.py): L_11AR 1.65 / 3.01 mm, S_7AR 1.86 / 4.98 mm,
+    # M_long_arm 3.39 / 7.54 mm; with a per-face scale of 0.85-1.2 and without the sizing's
+    # stretch 1.87 / 3.56, 2.32 / 6.24 and 4.63 / 8.60; before the cuffs and underarm openings
+    # kept their length 2.14 / 4.09, 2.60 / 7.47 and 5.06 / 10.75
     d = RAW / scan_id
     clean(d, tmp_path / "c.ply", tmp_path / "c.json")
     rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
@@ -128,7 +128,17 @@ def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
     assert fig["surface_distance_cm"]["mean"] < 0.08  # cm; measured 0.050 and 0.060
     assert fig["openings_used"] == ["hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R"]
     sized = fig["sized_stretch"]
-    assert sorted(sized) == ["migoro_L/skirt", "migoro_R/skirt", "okumi_L/skirt", "sode_L", "sode_R"]
+    assert sorted(sized) == [
+        "eri",
+        "eri/band",
+        "migoro_L/skirt",
+        "migoro_R/skirt",
+        "okumi_L/skirt",
+        "sode_L",
+        "sode_R",
+        "tomoeri",
+    ]
+    assert sized["eri"][1] is None and sized["sode_L"][1] == 1.0  # the collar's length: measured
     assert json.loads((tmp_path / "x.json").read_text())["unit"] == "cm"
     # the openings the sizing makes the same in every size, measured on the corresponded mesh:
     # within 0.5 % on these three scans; 5-18 % short while the scan's closed ends pulled them in
@@ -263,18 +273,20 @@ def test_sized_stretch_is_the_true_pieces_stretch():
     co = Corresponder(TV, TF, fp, names, uv, template_dims=tdims)
     base = co.sized_stretch(tdims)
     sized = ~np.isnan(base[:, 0])
-    assert sized.sum() == 5 and np.all(base[sized] == 1.0)
+    assert sized.sum() == 8 and np.all(base[sized][~np.isnan(base[sized])] == 1.0)
     assert np.isnan(co.sized_stretch(None)).all()
     rows = {r["id"]: r for r in load_manifest(RAW / "manifest.tsv")}
-    for sid in ("LL_15AR", "petite_7AP", "tall_9AT"):
+    for sid in rows:
         got = co.sized_stretch(body_dimensions(rows[sid]))
         U = np.load(RAW / sid / "truth" / "uv_corners.npy")
         dU = U[:, [1, 2, 0]] - U[:, [2, 0, 1]]
         for g in np.flatnonzero(sized):
             m = co.group == g
-            for ax in (0, 1):
+            for ax in np.flatnonzero(~np.isnan(got[g])):
                 d0, d1 = np.abs(co.duv[m][:, :, ax]).sum(1), np.abs(dU[m][:, :, ax]).sum(1)
                 ok = d0 > 1e-6
                 true = (co.area[m][ok] * d1[ok] / d0[ok]).sum() / co.area[m][ok].sum()
-                # measured: within 0.007 (the skirt's front and back widen by maehaba and ushirohaba apart)
-                assert got[g, ax] == pytest.approx(true, abs=0.01), (sid, co.group_name[g], ax)
+                # measured over the 13 scans: within 0.0067 (the skirt's front and back widen by
+                # maehaba and ushirohaba apart), the collar within 0.0111
+                tol = 0.012 if "eri" in co.group_name[g] else 0.008
+                assert got[g, ax] == pytest.approx(true, abs=tol), (sid, co.group_name[g], ax)
