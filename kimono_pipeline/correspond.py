@@ -60,24 +60,31 @@ OPENINGS = ("hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R
 
 #: Stretch groups whose stretch the scan's tailoring dimensions give: a piece
 #: of another size is the same rectangle cut to that size. Rows: part-name
-#: prefix, component (None: any; "skirt": the hem's), the dimensions across the
+#: prefix, group (None: any; "skirt": the hem's component, "band": the ohashori
+#: band, "": the upper body above it), the dimensions across the
 #: bolt (u) and along it (v; none: measured on the fit); the group's stretch is
 #: the ratio of their sums, scan over template. The sleeve is sodehaba wide and
 #: 2 x sodetake long, the okumi okumihaba wide and the body's length; the
 #: skirt's panel is maehaba wide in front and ushirohaba at the back; the
-#: collar is 2 x erihaba wide (its length follows the neckline). The upper
-#: body and the ohashori band change with several dimensions at once, so their
-#: stretch is measured on the fit. 13 shipped scans: 3.29 -> 2.81 mm mean, 7.24 -> 6.92
-#: p95 (sleeves and okumi alone: 3.17 / 7.05); with the measured stretch
+#: collar is 2 x erihaba wide (its length follows the neckline); the upper
+#: body is katahaba wide at the shoulder, where the sleeve is sewn on. The
+#: upper body's length and the ohashori band change with several dimensions at
+#: once, so their stretch is measured on the fit (the band's width from maehaba
+#: and ushirohaba, like the skirt's, changed nothing: 2.60 / 5.99 mm).
+#: 13 shipped scans, sleeves, okumi and skirt: 3.29 -> 2.81 mm mean, 7.24 ->
+#: 6.92 p95 (sleeves and okumi alone: 3.17 / 7.05); with the measured stretch
 #: clamped to 2 % or 5 % around these instead of set to them, 3.09 and 3.25
 #: (the measured stretch follows the fit's own errors). The collar's width:
-#: 2.81 -> 2.78 mm, 6.92 -> 6.89, erihaba's worst 10.8 -> 6.0 %
+#: 2.81 -> 2.78 mm, 6.92 -> 6.89, erihaba's worst 10.8 -> 6.0 %; the upper
+#: body's width (and no per-face scale, see ``scale_range``): 2.71 -> 2.60 mm,
+#: 6.19 -> 5.99
 SIZED_STRETCH = (
     ("sode", None, ("sodehaba",), ("sodetake",)),
     ("okumi", None, ("okumihaba",), ("mitake",)),
     ("migoro", "skirt", ("maehaba", "ushirohaba"), ("mitake",)),
     ("eri", None, ("erihaba",), ()),
     ("tomoeri", None, ("erihaba",), ()),
+    ("migoro", "", ("katahaba",), ()),
 )
 
 
@@ -524,7 +531,7 @@ class Corresponder:
                 for ks in (across, along)
             ]
             for g, name in enumerate(self.group_name):
-                if name.startswith(prefix) and (comp is None or name.endswith("/" + comp)):
+                if name.startswith(prefix) and (comp is None or name.partition("/")[2] == comp):
                     out[g] = r
         return out
 

@@ -107,11 +107,11 @@ def test_template_openings_are_the_garment_openings():
 
 
 @pytest.mark.parametrize(
-    ("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 1.9, 3.4), ("S_7AR", 2.1, 5.5), ("M_long_arm", 3.7, 8.2)]
+    ("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 1.9, 3.3), ("S_7AR", 2.1, 5.5), ("M_long_arm", 3.6, 8.0)]
 )
 def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
-    # measured (benchmarks/correspond_report.py): L_11AR 1.65 / 3.01 mm, S_7AR 1.86 / 4.98 mm,
-    # M_long_arm 3.39 / 7.54 mm; with a per-face scale of 0.85-1.2 and without the sizing's
+    # measured (benchmarks/correspond_report.py): L_11AR 1.66 / 3.00 mm, S_7AR 1.87 / 4.98 mm,
+    # M_long_arm 3.32 / 7.52 mm; with a per-face scale of 0.85-1.2 and without the sizing's
     # stretch 1.87 / 3.56, 2.32 / 6.24 and 4.63 / 8.60; before the cuffs and underarm openings
     # kept their length 2.14 / 4.09, 2.60 / 7.47 and 5.06 / 10.75
     d = RAW / scan_id
@@ -131,7 +131,9 @@ def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
     assert sorted(sized) == [
         "eri",
         "eri/band",
+        "migoro_L",
         "migoro_L/skirt",
+        "migoro_R",
         "migoro_R/skirt",
         "okumi_L/skirt",
         "sode_L",
@@ -273,7 +275,7 @@ def test_sized_stretch_is_the_true_pieces_stretch():
     co = Corresponder(TV, TF, fp, names, uv, template_dims=tdims)
     base = co.sized_stretch(tdims)
     sized = ~np.isnan(base[:, 0])
-    assert sized.sum() == 8 and np.all(base[sized][~np.isnan(base[sized])] == 1.0)
+    assert sized.sum() == 10 and np.all(base[sized][~np.isnan(base[sized])] == 1.0)
     assert np.isnan(co.sized_stretch(None)).all()
     rows = {r["id"]: r for r in load_manifest(RAW / "manifest.tsv")}
     for sid in rows:
@@ -286,7 +288,10 @@ def test_sized_stretch_is_the_true_pieces_stretch():
                 d0, d1 = np.abs(co.duv[m][:, :, ax]).sum(1), np.abs(dU[m][:, :, ax]).sum(1)
                 ok = d0 > 1e-6
                 true = (co.area[m][ok] * d1[ok] / d0[ok]).sum() / co.area[m][ok].sum()
-                # measured over the 13 scans: within 0.0067 (the skirt's front and back widen by
-                # maehaba and ushirohaba apart), the collar within 0.0111
-                tol = 0.012 if "eri" in co.group_name[g] else 0.008
-                assert got[g, ax] == pytest.approx(true, abs=tol), (sid, co.group_name[g], ax)
+                # measured over the 13 scans: sleeves and okumi within 0.0009, the skirt 0.0067
+                # (its front and back widen by maehaba and ushirohaba apart), the collar 0.0111,
+                # the upper body 0.0526 (the right one, under the left, widens with dakihaba too)
+                name = co.group_name[g]
+                tol = {"migoro_L": 0.055, "migoro_R": 0.055, "migoro_L/skirt": 0.008, "migoro_R/skirt": 0.008}
+                tol = tol.get(name, 0.012 if "eri" in name else 0.002)
+                assert got[g, ax] == pytest.approx(true, abs=tol), (sid, name, ax)
