@@ -77,7 +77,10 @@ OPENINGS = ("hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R
 #: (the measured stretch follows the fit's own errors). The collar's width:
 #: 2.81 -> 2.78 mm, 6.92 -> 6.89, erihaba's worst 10.8 -> 6.0 %; the upper
 #: body's width (and no per-face scale, see ``scale_range``): 2.71 -> 2.60 mm,
-#: 6.19 -> 5.99
+#: 6.19 -> 5.99. This holds when the kimono was cut to the sizing formulas, as
+#: the virtual tailor cuts them: with every dimension 1.5 % off (seeded
+#: normal), 3.57 mm mean; 3 % off, 4.92 (measured stretch: 3.23);
+#: ``CorrespondSettings.sized_stretch`` turns it off
 SIZED_STRETCH = (
     ("sode", None, ("sodehaba",), ("sodetake",)),
     ("okumi", None, ("okumihaba",), ("mitake",)),
@@ -172,6 +175,9 @@ class CorrespondSettings:
     #: (1-3 cm below the collar's edge), not the edge itself. 13 shipped scans:
     #: 3.32 -> 3.29 mm mean, 7.32 -> 7.24 p95, erihaba -9.1 -> +2.9 %
     neck_back_reach: float = 1.5
+    #: the pieces' stretch from the scan's tailoring dimensions (:data:`SIZED_STRETCH`)
+    #: when :meth:`Corresponder.fit` is given them; False: measured on the fit
+    sized_stretch: bool = True
 
 
 # ----------------------------------------------------------------------------- loops
@@ -643,7 +649,7 @@ class Corresponder:
         s = self.s
         V = np.asarray(V, float)
         F = np.asarray(F, np.int64)
-        sized = self.sized_stretch(dims)
+        sized = self.sized_stretch(dims if s.sized_stretch else None)
         # start: the template stretched to the scan's height above the floor
         # (both hems are worn just above it; the girths differ far less)
         floor = self.V[:, 1].min()
