@@ -15,10 +15,11 @@ any closest-point method), so the garment's own openings anchor it:
    boundary (closest points, relabelled twice as it gets closer).
 3. **ASAP fit** of the scan surface. The rest shape is the template with a
    stretch along and across the bolt per part (a kimono of another size is
-   made of the same rectangles, longer or wider): for the sleeves, the okumi
-   and the skirt, the ratio of the scan's tailoring dimensions (the sizing of
-   the body it was tailored for) to the template's; for the other parts, or
-   without a body, measured on the current fit;
+   made of the same rectangles, longer or wider): for the sleeves, the okumi,
+   the skirt and the widths of the collar and the upper body, the ratio of the
+   scan's tailoring dimensions (the sizing of the body it was tailored for) to
+   the template's (:data:`SIZED_STRETCH`); for the rest, or without a body,
+   measured on the current fit;
    the ASAP term's per-face scale beyond it is clamped (by default to none:
    an ARAP term), and along the openings, whose hemmed edges do not stretch,
    there is none; the cuffs and the openings
@@ -520,7 +521,7 @@ class Corresponder:
     def _jacobian(self, X: np.ndarray) -> np.ndarray:
         return _edge_slots(X, self.F)[:, 1:].transpose(0, 2, 1) @ self.duv_inv  # (m, 3, 2)
 
-    def sized_stretch(self, dims: dict | None) -> np.ndarray:
+    def stretch_of_dims(self, dims: dict | None) -> np.ndarray:
         """(g, 2) float: the u and v stretch of each stretch group that the
         scan's tailoring dimensions ``dims`` (cm) give (:data:`SIZED_STRETCH`),
         NaN where they give none (or no ``dims``, template dimensions or UV)."""
@@ -544,7 +545,7 @@ class Corresponder:
     def _part_rest(self, X: np.ndarray, sized: np.ndarray | None = None):
         """ASAP rest shape: the template with each stretch group's u and v
         stretch measured on ``X`` (area-weighted mean over the group, clamped),
-        or ``sized`` ((g, 2), :meth:`sized_stretch`) where that is not NaN.
+        or ``sized`` ((g, 2), :meth:`stretch_of_dims`) where that is not NaN.
 
         A stretch linear in the bolt position measured worse (4.35 against
         4.15 mm on the 11 shipped scans): it follows the fit's own errors.
@@ -649,7 +650,7 @@ class Corresponder:
         s = self.s
         V = np.asarray(V, float)
         F = np.asarray(F, np.int64)
-        sized = self.sized_stretch(dims if s.sized_stretch else None)
+        sized = self.stretch_of_dims(dims if s.sized_stretch else None)
         # start: the template stretched to the scan's height above the floor
         # (both hems are worn just above it; the girths differ far less)
         floor = self.V[:, 1].min()

@@ -273,13 +273,13 @@ def test_sized_stretch_is_the_true_pieces_stretch():
         )
         tdims = json.loads(str(t["dims_json"]))
     co = Corresponder(TV, TF, fp, names, uv, template_dims=tdims)
-    base = co.sized_stretch(tdims)
+    base = co.stretch_of_dims(tdims)
     sized = ~np.isnan(base[:, 0])
     assert sized.sum() == 10 and np.all(base[sized][~np.isnan(base[sized])] == 1.0)
-    assert np.isnan(co.sized_stretch(None)).all()
+    assert np.isnan(co.stretch_of_dims(None)).all()
     rows = {r["id"]: r for r in load_manifest(RAW / "manifest.tsv")}
     for sid in rows:
-        got = co.sized_stretch(body_dimensions(rows[sid]))
+        got = co.stretch_of_dims(body_dimensions(rows[sid]))
         U = np.load(RAW / sid / "truth" / "uv_corners.npy")
         dU = U[:, [1, 2, 0]] - U[:, [2, 0, 1]]
         for g in np.flatnonzero(sized):
