@@ -30,7 +30,7 @@ from kimono_pipeline.correspond import Corresponder
 from kimono_pipeline.manifest import load_manifest
 from kimono_pipeline.measure import UV_EDGE_SETS, dimensions
 from kimono_pipeline.register import run as register
-from kimono_pipeline.sizing import body_dimensions
+from kimono_pipeline.sizing import body_dimensions, sizing_options
 
 RAW = Path("raw_scans")
 
@@ -58,8 +58,7 @@ def main():
         uv = t["uv_corners"]
         edges = {k[6:]: t[k] for k in t.files if k.startswith("edges_") and k[6:] not in UV_EDGE_SETS}
         template_dims = json.loads(str(t["dims_json"]))
-    cfg = yaml.safe_load(Path("config.yaml").read_text())["sizing"]
-    sizing = {"bolt_width": cfg["bolt_width"], "formulas": cfg.get("formulas", {})}
+    sizing = sizing_options(yaml.safe_load(Path("config.yaml").read_text())["sizing"])
     # the same settings as correspond.run; each scan's sizing from its manifest row, as the workflow does
     co = Corresponder(TV, TF, fp, names, uv, template_dims=template_dims)
     rows_by_id = {r["id"]: r for r in load_manifest(RAW / "manifest.tsv")}

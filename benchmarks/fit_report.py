@@ -35,6 +35,7 @@ from kimono_pipeline import library
 from kimono_pipeline.edge_sets import load_edge_sets
 from kimono_pipeline.io import load_template
 from kimono_pipeline.manifest import load_manifest
+from kimono_pipeline.sizing import sizing_options
 
 FRESH = [
     {"height": 156.0, "bust": 82.0, "waist": 63.0, "hip": 90.0, "yuki": 64.0},
@@ -101,7 +102,7 @@ def main() -> None:
     lib = fm.load_library(res_dir / "library/library.npz")
     pm = {p: cfg["parts"][p]["measurements"] for p in cfg["parts"]}
     settings = fm.settings_from_config(cfg["fit"])
-    sizing = {"bolt_width": cfg["sizing"]["bolt_width"], "formulas": cfg["sizing"].get("formulas", {})}
+    sizing = sizing_options(cfg["sizing"])
 
     print("== config bodies: dimensions on the final mesh (relative error, %)")
     fitter = fm.Fitter(lib, pm, settings, sizing=sizing)

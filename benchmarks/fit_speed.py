@@ -23,6 +23,7 @@ import yaml
 
 from kimono_pipeline import fit as fm
 from kimono_pipeline.measure import dimensions
+from kimono_pipeline.sizing import sizing_options
 
 
 def main() -> None:
@@ -34,7 +35,7 @@ def main() -> None:
     cfg = yaml.safe_load(open(a.config))
     lib = fm.load_library(a.library)
     pm = {p: cfg["parts"][p]["measurements"] for p in cfg["parts"]}
-    sizing = {"bolt_width": cfg["sizing"]["bolt_width"], "formulas": cfg["sizing"].get("formulas", {})}
+    sizing = sizing_options(cfg["sizing"])
     t0 = time.perf_counter()
     fitter = fm.Fitter(lib, pm, fm.settings_from_config(cfg["fit"]), sizing=sizing)
     setup = time.perf_counter() - t0

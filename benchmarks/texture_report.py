@@ -28,6 +28,7 @@ from kimono_pipeline.edge_sets import load_edge_sets
 from kimono_pipeline.io import load_template
 from kimono_pipeline.manifest import load_manifest
 from kimono_pipeline.measure import grain_report
+from kimono_pipeline.sizing import sizing_options
 
 
 def row(lib, template, pm, settings, sizing, body, truth_uv, truth_jump, truth_V=None):
@@ -79,7 +80,7 @@ def main() -> None:
     t = load_template(cfg["template"])
     pm = {p: cfg["parts"][p]["measurements"] for p in cfg["parts"]}
     settings = fm.settings_from_config(cfg["fit"])
-    sizing = {"bolt_width": cfg["sizing"]["bolt_width"], "formulas": cfg["sizing"].get("formulas", {})}
+    sizing = sizing_options(cfg["sizing"])
     from kimono_pipeline.synth import kimono_for, template_spec
 
     spec = template_spec()

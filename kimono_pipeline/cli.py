@@ -294,13 +294,12 @@ def _dispatch(a) -> int:
 
         from .correspond import run as run_correspond
         from .manifest import ManifestError, load_config, meta_body
-        from .sizing import body_dimensions
+        from .sizing import body_dimensions, sizing_options
 
         body = meta_body(a.scan) if a.scan else None
         sizing = {}
         if a.config:
-            cfg = load_config(a.config)["sizing"]
-            sizing = {"bolt_width": cfg["bolt_width"], "formulas": cfg.get("formulas", {})}
+            sizing = sizing_options(load_config(a.config)["sizing"])
         if body is not None:
             try:
                 body_dimensions(body, **sizing)

@@ -293,6 +293,12 @@ def _max_hip() -> float:
     return (2 * 6.0 + 1.0 + 4 * SUN - MIN_WRAP_EASE) / 0.25
 
 
+def sizing_options(config_sizing: dict) -> dict:
+    """The keyword options of :func:`tailoring_dimensions` (``bolt_width``,
+    ``formulas``) from config.yaml's ``sizing:`` mapping."""
+    return {"bolt_width": config_sizing["bolt_width"], "formulas": dict(config_sizing.get("formulas") or {})}
+
+
 #: The body measurements (cm) :func:`tailoring_dimensions` takes.
 MEASUREMENTS = ("height", "bust", "waist", "hip", "yuki", "neck")
 

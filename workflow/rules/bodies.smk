@@ -9,8 +9,7 @@ rule size_body:
         "benchmarks/rule_benchmarks/size_body/{body}.tsv"
     params:
         body=body_params,
-        bolt_width=config["sizing"]["bolt_width"],
-        formulas=config["sizing"].get("formulas", {}),
+        sizing=SIZING,
     script:
         "../scripts/size_body.py"
 
@@ -37,10 +36,7 @@ rule fit_body:
         body=body_params,
         parts=config["parts"],
         fit=config["fit"],
-        sizing={
-            "bolt_width": config["sizing"]["bolt_width"],
-            "formulas": config["sizing"].get("formulas", {}),
-        },
+        sizing=SIZING,
     script:
         "../scripts/fit_body.py"
 
@@ -72,10 +68,7 @@ rule correct_texture:
         body=body_params,
         template_dir=config["template"],
         texture=config["texture"],
-        sizing={
-            "bolt_width": config["sizing"]["bolt_width"],
-            "formulas": config["sizing"].get("formulas", {}),
-        },
+        sizing=SIZING,
     script:
         "../scripts/correct_texture.py"
 

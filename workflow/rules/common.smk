@@ -7,10 +7,12 @@ sys.path.insert(0, str(Path(workflow.basedir)))
 
 from kimono_pipeline.manifest import NUMERIC as BODY_FIELDS, validate_config, load_manifest  # noqa: E402
 from kimono_pipeline.report import figure_jsons  # noqa: E402
+from kimono_pipeline.sizing import sizing_options  # noqa: E402
 
 validate_config(config, "config.yaml")
 SCANS = load_manifest(config["manifest"])
 SCAN_IDS = [row["id"] for row in SCANS]
+SIZING = sizing_options(config["sizing"])  # bolt_width, formulas: every job that sizes a body
 if config["base_scan"] not in SCAN_IDS:
     raise ValueError(
         f"config.yaml: key 'base_scan': {config['base_scan']!r} is not an id of {config['manifest']}"

@@ -89,9 +89,6 @@ rule correspond_scan:
         settings=config["correspond"],
         # the body the scanned kimono was tailored for: its sizing gives the pieces' stretch
         body=scan_body,
-        sizing={
-            "bolt_width": config["sizing"]["bolt_width"],
-            "formulas": config["sizing"].get("formulas", {}),
-        },
+        sizing=SIZING,
     script:
         "../scripts/correspond_scan.py"

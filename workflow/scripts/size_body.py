@@ -8,7 +8,6 @@ logging.info(
     run(
         snakemake.params.body,
         snakemake.output[0],
-        bolt_width=snakemake.params.bolt_width,
-        formulas=dict(snakemake.params.formulas),
+        **dict(snakemake.params.sizing),
     ),
 )
