@@ -160,6 +160,21 @@ class CorrespondSettings:
     fold_inset: float = 6.0
     fold_reach: float = 2.5
     fold_round: float = 1.0
+    #: sleeve top fold (袖山): the two sheets meet at a sharp ridge, which the
+    #: scanner's reconstruction rounds off, and the sleeve, a flat bag, slides
+    #: freely up and down in its own plane: the sleeves sat 2-5 mm too close
+    #: to the template's height (too high with long arms, too low with short
+    #: ones). Soft landmark rows (weight ``ridge_weight``, 0: off) hold each
+    #: top-fold vertex (not on an opening) at the scan's extreme along the
+    #: fold's outward direction (from the midpoint of its two vertices
+    #: ``ridge_inset`` cm down the bolt on each side) within ``fold_reach``,
+    #: plus ``ridge_offset`` (the generator's surface lies 1.7-2.0 mm beyond
+    #: the scan's ridge on the shipped sleeves), in or out, in the fold levels.
+    #: 13 shipped scans: 2.60 -> 2.44 mm mean, 5.99 -> 5.99 p95, M_long_arm
+    #: 3.32 -> 2.74 (offset 0: 2.50 / 6.09; 0.3: 2.43 / 5.97; weight 30: 2.41 / 6.04)
+    ridge_weight: float = 10.0
+    ridge_inset: float = 1.0
+    ridge_offset: float = 0.2
     #: openings whose edges keep the template's length: the sizing gives every
     #: size the same 袖口 and 身八つ口 + 振り (kimono_tailoring.md), and a hemmed
     #: edge neither stretches nor gathers. Where the scan closes an opening's
@@ -460,19 +475,23 @@ class Corresponder:
         return self.Dh @ d
 
     def _init_sleeve_fold(self, uv, face_part, part_names) -> None:
-        """The sleeve's bottom fold: a sleeve piece runs along the bolt from the
-        fold over the top and back down, so its two bolt ends (min and max v)
-        meet on the same vertices. ``fold_idx`` are those vertices (not on an
-        opening); ``fold_in`` (k, 2) the vertices ``fold_inset`` cm up the bolt
-        from each, front and back (same u), whose midpoint lies inside the sleeve."""
+        """The sleeve's folds: a sleeve piece runs along the bolt from the
+        bottom fold over the top fold and back down, so its two bolt ends (min
+        and max v) meet on the same vertices, and the top fold is the middle of
+        its bolt length. ``fold_idx`` are those vertices (not on an opening),
+        ``fold_kind`` 0 for the bottom, 1 for the top; ``fold_in`` (k, 2) the
+        vertices ``fold_inset`` (bottom) or ``ridge_inset`` (top) cm along the
+        bolt from each, front and back (same u), whose midpoint lies inside the
+        sleeve."""
         self.fold_idx = np.zeros(0, np.int64)
         self.fold_in = np.zeros((0, 2), np.int64)
+        self.fold_kind = np.zeros(0, np.int64)
         if uv is None:
             return
         from scipy.spatial import cKDTree  # noqa: PLC0415
 
         names = list(part_names)
-        idx, inn = [], []
+        idx, inn, kind = [], [], []
         for p, name in enumerate(names):
             if not name.startswith("sode_"):
                 continue
@@ -492,9 +511,21 @@ class Corresponder:
                 _, b = tree.query([u_of[v], hi - self.s.fold_inset])
                 idx.append(v)
                 inn.append((vv[a], vv[b]))
+                kind.append(0)
+            # the top fold (袖山) runs along the middle of the piece's bolt length
+            mid = 0.5 * (lo + hi)
+            top = np.unique(vv[np.abs(U[:, 1] - mid) <= tol])
+            for v in top[~self.on_opening[top]]:
+                u = U[vv == v][0, 0]
+                _, a = tree.query([u, mid - self.s.ridge_inset])
+                _, b = tree.query([u, mid + self.s.ridge_inset])
+                idx.append(v)
+                inn.append((vv[a], vv[b]))
+                kind.append(1)
         if idx:
             self.fold_idx = np.asarray(idx, np.int64)
             self.fold_in = np.asarray(inn, np.int64)
+            self.fold_kind = np.asarray(kind, np.int64)
 
     def _fold_targets(self, X: np.ndarray, tree, P_scan: np.ndarray, reach: float) -> np.ndarray:
         """Where each fold vertex should go. The scanner leaves the fold itself
@@ -503,7 +534,9 @@ class Corresponder:
         moved along the fold's outward direction (from the midpoint of its two
         inset vertices, inside the sleeve, through the vertex) to the scan's
         extreme in that direction among the scan points within ``reach`` cm,
-        or stays where it is when it is already beyond it."""
+        or stays where it is when it is already beyond it. The top fold is
+        scanned, but rounded off: its vertices go to the scan's extreme plus
+        ``ridge_offset``, in or out."""
         M = 0.5 * (X[self.fold_in[:, 0]] + X[self.fold_in[:, 1]])
         P = X[self.fold_idx]
         d = P - M
@@ -514,8 +547,11 @@ class Corresponder:
         ext = np.zeros(len(P))
         for i, nb in enumerate(tree.query_ball_point(P, reach)):
             if nb:
-                beyond = float(((P_scan[nb] - P[i]) @ d[i]).max()) + 0.5 * self.s.fold_round * sep[i]
-                ext[i] = max(0.0, beyond)
+                far = float(((P_scan[nb] - P[i]) @ d[i]).max())
+                if self.fold_kind[i] == 1:  # the scanned top fold: the scan's ridge, ridge_offset short
+                    ext[i] = far + self.s.ridge_offset
+                else:
+                    ext[i] = max(0.0, far + 0.5 * self.s.fold_round * sep[i])
         return P + ext[:, None] * d
 
     def _jacobian(self, X: np.ndarray) -> np.ndarray:
@@ -720,8 +756,11 @@ class Corresponder:
         rest = None if self.uv is not None else self._rest(X)  # without UV: the affine start's shape
         log.info("correspond: openings %s found; %d landmarks", ",".join(names), len(lm_idx))
         t0 = time.perf_counter()
-        nf = len(self.fold_idx) if s.fold_weight > 0 else 0
-        Sf = sp.csr_matrix((np.ones(nf), (np.arange(nf), self.fold_idx[:nf])), shape=(nf, n))
+        wf = np.where(self.fold_kind == 1, s.ridge_weight, s.fold_weight)
+        on_fold = wf > 0
+        wf = wf[on_fold]
+        nf = len(wf)
+        Sf = sp.csr_matrix((wf, (np.arange(nf), self.fold_idx[on_fold])), shape=(nf, n))  # rows x weight
         StWS_lm = StWS
         if nf:
             from scipy.spatial import cKDTree  # noqa: PLC0415
@@ -729,7 +768,7 @@ class Corresponder:
             scan_tree = cKDTree(V)
         for level, (ws, reject) in enumerate(zip(s.stiffness, s.reject, strict=True)):
             fold_on = nf > 0 and level >= len(s.stiffness) - s.fold_levels
-            StWS = StWS_lm + s.fold_weight * (Sf.T @ Sf).tocsc() if fold_on else StWS_lm
+            StWS = StWS_lm + (Sf.T @ sp.diags(1.0 / wf) @ Sf).tocsc() if fold_on else StWS_lm
             # preconditioner of the level: the same system with the data blocks
             # replaced by the identity
             lu = splu((ws * self.L + eye + StWS).tocsc())
@@ -762,7 +801,7 @@ class Corresponder:
                 rhs = ws * self._asap_rhs(X, *rest) + b + s.landmark_weight * (S.T @ landmarks(X, reject))
                 rhs = rhs + s.hem_weight * self._hem_rhs(X)
                 if fold_on:
-                    rhs = rhs + s.fold_weight * (Sf.T @ self._fold_targets(X, scan_tree, V, s.fold_reach))
+                    rhs = rhs + Sf.T @ self._fold_targets(X, scan_tree, V, s.fold_reach)[on_fold]
                 X = self._solve_blocks(ws, StWS, A, rhs, X, lu)
             log.info(
                 "correspond: stiffness level %d/%d (%g) done, %d iterations, %.1f s",

@@ -107,13 +107,15 @@ def test_template_openings_are_the_garment_openings():
 
 
 @pytest.mark.parametrize(
-    ("scan_id", "mean_mm", "p95_mm"), [("L_11AR", 1.9, 3.3), ("S_7AR", 2.1, 5.5), ("M_long_arm", 3.6, 8.0)]
+    ("scan_id", "mean_mm", "p95_mm", "sleeve_dy_mm"),
+    [("L_11AR", 1.9, 3.3, 1.0), ("S_7AR", 2.0, 5.4, 1.0), ("M_long_arm", 3.0, 7.8, 3.2)],
 )
-def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
-    # measured (benchmarks/correspond_report.py): L_11AR 1.66 / 3.00 mm, S_7AR 1.87 / 4.98 mm,
-    # M_long_arm 3.32 / 7.52 mm; with a per-face scale of 0.85-1.2 and without the sizing's
-    # stretch 1.87 / 3.56, 2.32 / 6.24 and 4.63 / 8.60; before the cuffs and underarm openings
-    # kept their length 2.14 / 4.09, 2.60 / 7.47 and 5.06 / 10.75
+def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm):
+    # measured (benchmarks/correspond_report.py): L_11AR 1.67 / 3.00 mm, S_7AR 1.78 / 4.89 mm,
+    # M_long_arm 2.74 / 7.13 mm; without the sleeves' top fold 1.66 / 3.00, 1.87 / 4.98 and
+    # 3.32 / 7.52 (M_long_arm's sleeves 4.8 mm too high, now 2.6); with a per-face scale of
+    # 0.85-1.2 and without the sizing's stretch 1.87 / 3.56, 2.32 / 6.24 and 4.63 / 8.60; before
+    # the cuffs and underarm openings kept their length 2.14 / 4.09, 2.60 / 7.47 and 5.06 / 10.75
     d = RAW / scan_id
     clean(d, tmp_path / "c.ply", tmp_path / "c.json")
     rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
@@ -125,6 +127,11 @@ def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm):
     true = np.load(d / "truth" / "correspondence.npy").astype(float) @ C[:3, :3].T + C[:3, 3]
     e = np.linalg.norm(X - true, axis=1) * 10.0
     assert e.mean() < mean_mm and np.percentile(e, 95) < p95_mm
+    with np.load(TEMPLATE / "template.npz") as t:
+        names = [str(p) for p in t["part_names"]]
+        sleeves = np.unique(t["F"][np.isin(t["face_part"], [names.index("sode_L"), names.index("sode_R")])])
+    # a sleeve slides freely up and down in its own plane: its height is the top fold's
+    assert abs(10.0 * (X - true)[sleeves, 1].mean()) < sleeve_dy_mm
     assert fig["surface_distance_cm"]["mean"] < 0.08  # cm; measured 0.050 and 0.060
     assert fig["openings_used"] == ["hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R"]
     sized = fig["sized_stretch"]
