@@ -124,6 +124,41 @@ def run_measure(
     return fig
 
 
+def garment_frame_anchors(template: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The template vertices that fix the garment's own frame: the hem loop
+    ((h,) int) and the back seam ((s,) int, the vertices the two body pieces
+    share)."""
+    from .correspond import template_openings  # noqa: PLC0415
+
+    V, F, fp = template["V"], np.asarray(template["F"]), np.asarray(template["face_part"])
+    names = [str(p) for p in template["part_names"]]
+    hem = template_openings(V, F, fp, names)["hem"]
+    body = [np.unique(F[fp == i]) for i, n in enumerate(names) if n.startswith("migoro")]
+    seam = np.intersect1d(*body) if len(body) == 2 else np.zeros(0, np.int64)
+    return hem, seam
+
+
+def to_garment_frame(X: np.ndarray, template: dict, anchors=None) -> tuple[np.ndarray, np.ndarray]:
+    """``X`` ((n, 3) cm, the template's vertex order) moved into the garment's
+    own frame, and the shift ((3,) cm) that did it.
+
+    The registration fits a scan of another size onto the template, so it
+    leaves each scan a few millimetres off the frame the kimono stands in;
+    the library would take that offset for shape. The garment's own frame:
+    the hem at the template's height (the mannequin stands on the floor) and
+    the back seam on the template's centre plane (left and right are cut
+    alike). Shipped scans: the corresponded scans' rigid offset from their
+    true frame, 0.4-4.3 mm mean, goes to 0.4-2.9 mm.
+    """
+    hem, seam = anchors if anchors is not None else garment_frame_anchors(template)
+    V = template["V"]
+    shift = np.zeros(3)
+    shift[1] = V[hem, 1].mean() - X[hem, 1].mean()
+    if len(seam):
+        shift[0] = V[seam, 0].mean() - X[seam, 0].mean()
+    return X + shift, shift
+
+
 def build_library(base: np.ndarray, targets: list, template: dict, parts: dict, edge_sets: dict) -> dict:
     """The library's arrays.
 
@@ -144,6 +179,10 @@ def build_library(base: np.ndarray, targets: list, template: dict, parts: dict, 
     -------
     dict of arrays, the members of library.npz (see :func:`run`).
     """
+    anchors = garment_frame_anchors(template)
+    base, base_shift = to_garment_frame(base, template, anchors)
+    moved = [(n, *to_garment_frame(V, template, anchors)) for n, V in targets]
+    targets = [(n, V) for n, V, _ in moved]
     names = [n for n, _ in targets]
     offsets = np.stack([V - base for _, V in targets]) if targets else np.zeros((0,) + base.shape)
     shapes = [base] + [V for _, V in targets]
@@ -162,6 +201,8 @@ def build_library(base: np.ndarray, targets: list, template: dict, parts: dict, 
         "target_offsets": offsets,
         "dimension_names": np.array(dim_names),
         "dimensions": table,
+        # cm, base first: how far each corresponded scan was moved into the garment frame
+        "frame_shift": np.stack([base_shift] + [d for _, _, d in moved]),
     }
     for (a, b), idx in parts["seams"].items():
         arrays[f"seam__{parts['part_names'][a]}__{parts['part_names'][b]}"] = idx
@@ -244,7 +285,7 @@ def run(
     arrays["input_names"] = np.array(list(inputs))
     arrays["input_sha256"] = np.array([sha256(p) for p in inputs.values()])
     glb = glb_bytes(
-        base,
+        arrays["base_V"],
         t["F"],
         t["uv_corners"],
         morph_offsets=arrays["target_offsets"],
@@ -271,6 +312,7 @@ def run(
             s: dict(zip(arrays["dimension_names"].tolist(), row.tolist(), strict=True))
             for s, row in zip(order, arrays["dimensions"], strict=True)
         },
+        "frame_shift_cm": {s: sh.tolist() for s, sh in zip(order, arrays["frame_shift"], strict=True)},
         "offset_cm_max": {
             s: float(np.linalg.norm(o, axis=1).max())
             for s, o in zip(arrays["target_names"].tolist(), arrays["target_offsets"], strict=True)

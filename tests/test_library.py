@@ -193,8 +193,12 @@ def test_library_from_scaled_shapes(tmp_path, template, built):
     z = np.load(out / "library.npz")
     assert list(z["target_names"]) == ["big", "small"]
     base = z["base_V"]
-    assert np.allclose(z["target_offsets"][0], base * 0.05, atol=2e-5)
-    assert np.allclose(z["target_offsets"][1], -base * 0.05, atol=2e-5)
+    # the template is in its own garment frame; the scaled copies come back to the floor
+    hem_y = V[library.garment_frame_anchors(template)[0], 1].mean()
+    assert np.allclose(base, V, atol=1e-5) and np.allclose(z["frame_shift"][0], 0.0, atol=1e-5)
+    for i, k in enumerate((0.05, -0.05)):
+        assert np.allclose(z["frame_shift"][i + 1], [0.0, -k * hem_y, 0.0], atol=1e-5)
+        assert np.allclose(z["target_offsets"][i], base * k + [0.0, -k * hem_y, 0.0], atol=2e-5)
     dims = dict(zip(z["dimension_names"], z["dimensions"][0], strict=True))
     for name in ("kitake", "yuki", "sodehaba"):
         assert dims[name] == pytest.approx(template["dims"][name], rel=EDGE_SET_TEMPLATE_RTOL)
@@ -223,6 +227,26 @@ def test_library_from_scaled_shapes(tmp_path, template, built):
     (mesh,) = seen[0]["meshes"]
     assert code == 0 and mesh["morphTargets"] == {"big": 0, "small": 1} and mesh["morphPositions"] == 2
     assert mesh["triangles"] == len(F) and mesh["uv"]
+
+
+def test_garment_frame_undoes_a_registration_offset_and_keeps_the_true_frame(template):
+    """The generator's kimono stand on the floor, left and right alike: their
+    true correspondences are in the garment frame already (within 0.05 mm),
+    and a shifted copy comes back by exactly its shift in x and y (z is left)."""
+    from tests.conftest import RAW
+
+    anchors = library.garment_frame_anchors(template)
+    hem, seam = anchors
+    assert len(hem) > 20 and len(seam) > 20
+    assert np.allclose(template["V"][seam, 0], 0.0, atol=1e-6)  # the back seam is the centre plane
+    for sid in ("petite_7AP", "LL_15AR", "M_long_arm"):
+        T = np.load(RAW / sid / "truth" / "correspondence.npy").astype(float)
+        _, shift0 = library.to_garment_frame(T, template, anchors)
+        assert np.abs(shift0).max() < 0.005, (sid, shift0)
+        off = np.array([0.3, -0.45, 0.2])
+        X, shift = library.to_garment_frame(T + off, template, anchors)
+        assert np.allclose(shift, shift0 - [0.3, -0.45, 0.0], atol=1e-9)
+        assert np.allclose(X, T + [0.0, 0.0, 0.2] + shift0, atol=1e-9)
 
 
 def test_library_refuses_a_scan_that_is_not_the_template_topology(tmp_path, template):

@@ -121,10 +121,13 @@ def test_library_holds_every_scan_as_offsets_from_the_base(work):
     assert list(z["target_names"]) == ids[1:]
     assert z["target_offsets"].shape == (len(ids) - 1,) + z["base_V"].shape
     _, base, F = load_ply(work / "results/correspond_scan/base_9AR.ply")
-    assert np.array_equal(F, z["F"]) and np.allclose(base, z["base_V"], atol=0)
+    # each corresponded scan, moved into the garment frame (a translation in x and y)
+    shift = z["frame_shift"]
+    assert shift.shape == (len(ids), 3) and np.all(shift[:, 2] == 0) and np.abs(shift).max() < 1.0
+    assert np.array_equal(F, z["F"]) and np.allclose(base + shift[0], z["base_V"], atol=1e-9)
     for i, sid in enumerate(ids[1:]):
         _, X, _ = load_ply(work / f"results/correspond_scan/{sid}.ply")
-        assert np.allclose(z["base_V"] + z["target_offsets"][i], X, atol=1e-6), sid
+        assert np.allclose(z["base_V"] + z["target_offsets"][i], X + shift[i + 1], atol=1e-6), sid
     assert z["body_measurements"].tolist() == [[float(x) for x in r[2:7]] for r in rows]
     hashes = dict(zip(z["input_names"], z["input_sha256"], strict=True))
     import hashlib
