@@ -147,8 +147,11 @@ def to_garment_frame(X: np.ndarray, template: dict, anchors=None) -> tuple[np.nd
     the library would take that offset for shape. The garment's own frame:
     the hem at the template's height (the mannequin stands on the floor) and
     the back seam on the template's centre plane (left and right are cut
-    alike). Shipped scans: the corresponded scans' rigid offset from their
-    true frame, 0.4-4.3 mm mean, goes to 0.4-2.9 mm.
+    alike). On the 12 shipped targets, how far each scan's registered frame
+    lies from its true frame, relative to the base's (mean over the
+    vertices): 0.47-4.20 mm, 1.94 mean, before; 0.16-2.40, 1.12 mean, after.
+    The rest is rotation and depth, which these anchors do not fix (levelling
+    the cuffs, or the hem's plane, did not help the fit).
     """
     hem, seam = anchors if anchors is not None else garment_frame_anchors(template)
     V = template["V"]
@@ -165,7 +168,8 @@ def build_library(base: np.ndarray, targets: list, template: dict, parts: dict, 
     Parameters
     ----------
     base : (n, 3) float
-        The corresponded base scan, cm.
+        The corresponded base scan, cm (it and the targets are moved into the
+        garment frame, :func:`to_garment_frame`).
     targets : list of (name, (n, 3) float)
         The corresponded target scans, in manifest order.
     template : dict
