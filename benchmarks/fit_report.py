@@ -16,6 +16,10 @@ truth/correspondence.npy instead of the corresponded scans: what the fit
 itself reaches with perfect correspondences (the difference to the default is
 what the correspondence costs).
 
+Before the leave-one-out: how far each corresponded scan's frame lies from its
+true frame, relative to the base's, as registered and in the garment frame the
+library builds in (library.to_garment_frame).
+
 Vertex errors in mm after the best rigid motion (Kabsch), and raw. Targets
 (issue 5): kitake and maehaba within 0.2 %, mean within 0.5 %, max within 1.5 %;
 vertex error mean <= 4 mm and p95 <= 10 mm. Ablations: the prior alone, the
@@ -25,6 +29,7 @@ without prior (weights in [0, 1]).
 
 import argparse
 import dataclasses
+import json
 from pathlib import Path
 
 import numpy as np
@@ -62,6 +67,29 @@ def loo_library(rows, V, base_scan, drop, template, parts, sets) -> dict:
     order = [base_scan] + [q["id"] for q in others]
     sub["body_measurements"] = np.array([[by_id[s][k] for k in library.BODY_FIELDS] for s in order])
     return sub
+
+
+def frame_errors(rows, V, base_scan, template, raw: Path, res_dir: Path) -> dict:
+    """Per target: how far its corresponded scan's frame lies from its true
+    frame, relative to the base's (mean vertex distance, mm), as registered
+    and after :func:`library.to_garment_frame`. The truth is carried into the
+    registered frame by the true pose and the registration, as
+    correspond_report.py does, so the correspondence's own error does not count."""
+    anchors = library.garment_frame_anchors(template)
+    d = {}
+    for r in rows:
+        reg = json.loads((res_dir / "register_scan" / f"{r['id']}.json").read_text())
+        pose = np.array(json.loads((raw / r["id"] / "truth/pose.json").read_text())["matrix"])
+        C = np.array(reg["matrix_scan_to_template"]) @ pose
+        T = np.load(raw / r["id"] / "truth/correspondence.npy").astype(float)
+        moved = T @ C[:3, :3].T + C[:3, 3] - T  # (n, 3): the registered frame's error at each vertex
+        d[r["id"]] = (moved, moved + library.to_garment_frame(V[r["id"]], template, anchors)[1])
+    b = d[base_scan]
+    return {
+        sid: [10 * np.linalg.norm(e[k] - b[k], axis=1).mean() for k in (0, 1)]
+        for sid, e in d.items()
+        if sid != base_scan
+    }
 
 
 def variants(base: fm.FitSettings) -> dict:
@@ -139,6 +167,12 @@ def main() -> None:
         return library.load_corresponded(res_dir / "correspond_scan" / f"{sid}.ply", t["F"], scan=sid)
 
     V = {r["id"]: shape_of(r["id"]) for r in rows}
+    if not a.truth_library:
+        print("== frame error relative to the base (mm): as registered -> in the garment frame")
+        fe = frame_errors(rows, V, cfg["base_scan"], t, raw, res_dir)
+        print("  ".join(f"{sid} {b:.2f} -> {g:.2f}" for sid, (b, g) in fe.items()))
+        for k, name in enumerate(("registered", "garment")):
+            print(f"frame_error_{name}_mean_mm: {np.mean([v[k] for v in fe.values()]):.2f}")
     table = {}
     for r in rows:
         if r["id"] == cfg["base_scan"]:

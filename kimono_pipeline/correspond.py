@@ -169,7 +169,8 @@ class CorrespondSettings:
     #: fold's outward direction (from the midpoint of its two vertices
     #: ``ridge_inset`` cm down the bolt on each side) within ``fold_reach``,
     #: plus ``ridge_offset`` (the generator's surface lies 1.7-2.0 mm beyond
-    #: the scan's ridge on the shipped sleeves), in or out, in the fold levels.
+    #: the scan's ridge on the sleeves of base_9AR, M_long_arm and
+    #: L_short_arm), in or out, in the fold levels.
     #: 13 shipped scans: 2.60 -> 2.44 mm mean, 5.99 -> 5.99 p95, M_long_arm
     #: 3.32 -> 2.74 (offset 0: 2.50 / 6.09; 0.3: 2.43 / 5.97; weight 30: 2.41 / 6.04)
     ridge_weight: float = 10.0
