@@ -73,16 +73,17 @@ def frame_errors(rows, V, base_scan, template, raw: Path, res_dir: Path) -> dict
     """Per target: how far its corresponded scan's frame lies from its true
     frame, relative to the base's (mean vertex distance, mm), as registered
     and after :func:`library.to_garment_frame`. The truth is carried into the
-    registered frame by the true pose and the registration, as
-    correspond_report.py does, so the correspondence's own error does not count."""
+    registered frame by the true pose and the registration
+    (correspond_report.truth_in_registered_frame), so the correspondence's own
+    error does not count."""
+    from correspond_report import truth_in_registered_frame  # noqa: PLC0415 (a sibling script)
+
     anchors = library.garment_frame_anchors(template)
     d = {}
     for r in rows:
         reg = json.loads((res_dir / "register_scan" / f"{r['id']}.json").read_text())
-        pose = np.array(json.loads((raw / r["id"] / "truth/pose.json").read_text())["matrix"])
-        C = np.array(reg["matrix_scan_to_template"]) @ pose
         T = np.load(raw / r["id"] / "truth/correspondence.npy").astype(float)
-        moved = T @ C[:3, :3].T + C[:3, 3] - T  # (n, 3): the registered frame's error at each vertex
+        moved = truth_in_registered_frame(raw / r["id"], reg) - T  # (n, 3): the registered frame's error
         d[r["id"]] = (moved, moved + library.to_garment_frame(V[r["id"]], template, anchors)[1])
     b = d[base_scan]
     return {

@@ -172,7 +172,7 @@ class CorrespondSettings:
     #: the scan's ridge on the sleeves of base_9AR, M_long_arm and
     #: L_short_arm), in or out, in the fold levels.
     #: 13 shipped scans: 2.60 -> 2.44 mm mean, 5.99 -> 5.99 p95, M_long_arm
-    #: 3.32 -> 2.74 (offset 0: 2.50 / 6.09; 0.3: 2.43 / 5.97; weight 30: 2.41 / 6.04)
+    #: 3.32 -> 2.74 (offset 0: 2.50 / 6.08; 0.3: 2.43 / 5.97; weight 30: 2.41 / 6.04)
     ridge_weight: float = 10.0
     ridge_inset: float = 1.0
     ridge_offset: float = 0.2
