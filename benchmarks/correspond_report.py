@@ -58,9 +58,10 @@ def main():
         uv = t["uv_corners"]
         edges = {k[6:]: t[k] for k in t.files if k.startswith("edges_") and k[6:] not in UV_EDGE_SETS}
         template_dims = json.loads(str(t["dims_json"]))
+        centre_back = t["edges_kitake"]
     sizing = sizing_options(yaml.safe_load(Path("config.yaml").read_text())["sizing"])
     # the same settings as correspond.run; each scan's sizing from its manifest row, as the workflow does
-    co = Corresponder(TV, TF, fp, names, uv, template_dims=template_dims)
+    co = Corresponder(TV, TF, fp, names, uv, template_dims=template_dims, centre_back=centre_back)
     rows_by_id = {r["id"]: r for r in load_manifest(RAW / "manifest.tsv")}
     rows, times = [], []
     ids = a.only.split(",") if a.only else [r["id"] for r in load_manifest(RAW / "manifest.tsv")]

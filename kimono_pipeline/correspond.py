@@ -192,6 +192,30 @@ class CorrespondSettings:
     #: (1-3 cm below the collar's edge), not the edge itself. 13 shipped scans:
     #: 3.32 -> 3.29 mm mean, 7.32 -> 7.24 p95, erihaba -9.1 -> +2.9 %
     neck_back_reach: float = 1.5
+    #: centre back (着丈): the back is smooth and the dress form's neck hides the
+    #: back neckline, so nothing on the surface says where along the back the
+    #: cloth lies: above the ohashori fold the corresponded centre back came out
+    #: 1.8-1.9 cm short on tall_9AT, tall_slim and M_long_arm, its top 1-1.5 cm
+    #: low. With the scan's tailoring dimensions, soft landmark rows (weight
+    #: ``centre_back_weight``, 0: off) hold the template's 着丈 line above the
+    #: fold, below the collar band (which lies against the dress form's neck),
+    #: at the arc lengths that make the whole line 着丈 long
+    #: (:meth:`Corresponder._centre_back_targets`; ``centre_back_hidden`` cm of
+    #: the skirt's line lie under the fold), in the first ``centre_back_levels``
+    #: stiffness levels: there the stiff ASAP term carries the back with the
+    #: line; held in the soft levels too, the line moves alone and the collar
+    #: tears (衿肩あき up to 10 % off). 13 shipped scans: 2.44 -> 2.37 mm mean,
+    #: 5.99 -> 5.61 p95, tall_9AT 3.44 -> 3.14 / 9.67 -> 7.28 (3 levels:
+    #: 2.39 / 5.62; all 5: 2.45 / 5.88; weight 20: 2.37 / 5.58; 3: 2.40 / 5.79)
+    centre_back_weight: float = 10.0
+    centre_back_hidden: float = 2.5
+    centre_back_levels: int = 2
+    #: the line may grow or shrink by at most this fraction of 着丈 from where the
+    #: affine start puts it: a scan filed under another body's measurements is
+    #: not stretched to that body's 着丈 (petite_7AP's kimono filed as a 168 cm
+    #: body's: 着丈 132.5 cm unclamped, 131.2 clamped, 130.1 without the term,
+    #: 122.6 under its own body; the library's check rejects it on 裄)
+    centre_back_reach: float = 0.03
     #: the pieces' stretch from the scan's tailoring dimensions (:data:`SIZED_STRETCH`)
     #: when :meth:`Corresponder.fit` is given them; False: measured on the fit
     sized_stretch: bool = True
@@ -363,6 +387,14 @@ class Corresponder:
     F : (m, 3) int
     face_part : (m,) int
     part_names : sequence of str
+    uv : (m, 3, 2) float, optional
+        The template's bolt UV (cm): the pieces' stretch groups and folds.
+    settings : CorrespondSettings, optional
+    template_dims : dict, optional
+        The template's tailoring dimensions (cm).
+    centre_back : (k, 2) int, optional
+        The template's 着丈 edge set (``edges_kitake``): with the scan's
+        dimensions, it holds the centre back's length.
     """
 
     def __init__(
@@ -375,6 +407,7 @@ class Corresponder:
         *,
         settings: CorrespondSettings | None = None,
         template_dims: dict | None = None,
+        centre_back=None,
     ):
         from .arap import _cot_weights  # noqa: PLC0415
 
@@ -414,6 +447,7 @@ class Corresponder:
         self.scale_lo = np.where(hemmed, self.s.opening_scale_range[0], self.s.scale_range[0])
         self.scale_hi = np.where(hemmed, self.s.opening_scale_range[1], self.s.scale_range[1])
         self._init_sleeve_fold(uv, face_part, part_names)
+        self._init_centre_back(centre_back)
         self._init_hems()
         # vertex <- face incidence for area-weighted vertex normals
         self.VF = sp.csr_matrix((np.ones(3 * m), (F_.T.ravel(), np.tile(np.arange(m), 3))), shape=(n, m))
@@ -527,6 +561,66 @@ class Corresponder:
             self.fold_idx = np.asarray(idx, np.int64)
             self.fold_in = np.asarray(inn, np.int64)
             self.fold_kind = np.asarray(kind, np.int64)
+
+    def _init_centre_back(self, edges) -> None:
+        """The 着丈 line ``edges`` ((k, 2) int, two chains: the skirt's and the
+        upper body's): ``cb_upper`` the upper chain's vertices from the fold
+        up, ``cb_lower`` the skirt's from the hem up (empty without edges)."""
+        self.cb_upper = self.cb_lower = np.zeros(0, np.int64)
+        if edges is None or not len(edges):
+            return
+        chains = _chains(np.asarray(edges, np.int64))
+        if len(chains) != 2:
+            raise CorrespondError(f"centre_back: expected the 着丈 line in two chains, got {len(chains)}")
+        chains = [c if self.V[c[0], 1] < self.V[c[-1], 1] else c[::-1] for c in chains]
+        lower, upper = sorted(chains, key=lambda c: self.V[c, 1].max())
+        self.cb_lower, self.cb_upper = lower, upper
+        seg = np.linalg.norm(np.diff(self.V[upper], axis=0), axis=1)
+        self.cb_from_top = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
+        # the skirt's top, under the fold: no scan point sees it
+        hidden = self.V[lower, 1] > self.V[upper[0], 1] - self.s.centre_back_hidden
+        self.cb_seen = int(np.argmax(hidden)) - 1 if hidden.any() else len(lower) - 1
+        self.cb_tail = float(np.linalg.norm(np.diff(self.V[lower[self.cb_seen :]], axis=0), axis=1).sum())
+
+    def _centre_back_targets(self, X: np.ndarray, dims: dict, scene, start: float) -> np.ndarray:
+        """Where the upper centre-back vertices go (the 着丈 line above the fold).
+
+        The whole line, hem to collar, is 着丈 long. Its skirt part is measured
+        on the fit (the hem and the fold are landmarks), except the last
+        ``centre_back_hidden`` cm under the fold, which keeps the template's
+        length sized by 着丈. Of the rest, the part from the 身八つ口's bottom
+        level to the collar (袖付 + 身八つ口 - 繰越 long) is sized by those
+        dimensions and the part below it takes the remainder. Each vertex keeps
+        its template arc length within its part; the targets are put on the
+        current line (continued along its top tangent where it must grow),
+        then onto the scan. The upper chain's length stays within
+        ``centre_back_reach`` x 着丈 of ``start`` (cm).
+        """
+        import open3d as o3d  # noqa: PLC0415
+
+        td = self.template_dims
+        ratio = dims["kitake"] / td["kitake"]
+        lower = np.linalg.norm(np.diff(X[self.cb_lower[: self.cb_seen + 1]], axis=0), axis=1).sum()
+        lower += self.cb_tail * ratio
+        reach = self.s.centre_back_reach * dims["kitake"]
+        total = np.clip(dims["kitake"] - lower, start - reach, start + reach)  # the upper chain's length
+        top = dims["sodetsuke"] + dims["miyatsuguchi"] - dims["kurikoshi"]
+        top_t = td["sodetsuke"] + td["miyatsuguchi"] - td["kurikoshi"]
+        a = self.cb_from_top  # template arc length from the collar down, (k,)
+        a_t = self.cb_from_top[0]
+        far = (a_t - top_t) if a_t > top_t else 1.0
+        want_from_top = np.where(a <= top_t, a * top / top_t, top + (a - top_t) * (total - top) / far)
+        want = total - want_from_top
+        P = X[self.cb_upper]
+        seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(seg)])
+        Q = np.stack([np.interp(want, s, P[:, k]) for k in range(3)], 1)
+        beyond = want > s[-1]
+        if beyond.any():
+            tangent = (P[-1] - P[-2]) / seg[-1]
+            Q[beyond] = P[-1] + (want[beyond] - s[-1])[:, None] * tangent
+        ans = scene.compute_closest_points(o3d.core.Tensor(Q.astype(np.float32)))
+        return ans["points"].numpy().astype(float)
 
     def _fold_targets(self, X: np.ndarray, tree, P_scan: np.ndarray, reach: float) -> np.ndarray:
         """Where each fold vertex should go. The scanner leaves the fold itself
@@ -762,6 +856,25 @@ class Corresponder:
         wf = wf[on_fold]
         nf = len(wf)
         Sf = sp.csr_matrix((wf, (np.arange(nf), self.fold_idx[on_fold])), shape=(nf, n))  # rows x weight
+        cb_keys = ("kitake", "sodetsuke", "miyatsuguchi", "kurikoshi")
+        cb_on = (
+            s.centre_back_weight > 0
+            and len(self.cb_upper) > 1
+            and all(k in (dims or {}) and k in (self.template_dims or {}) for k in cb_keys)
+        )
+        StWS_cb = None
+        if cb_on:
+            # the bottom vertex is on the fold (a landmark already); the collar
+            # band at the top lies against the dress form's neck, which the
+            # scan does not show: no row there
+            band = self.cb_from_top < 0.5 * self.template_dims.get("erihaba", 0.0) + 1e-6
+            cb_rows = np.flatnonzero(~band)[1:]
+            cb_idx = self.cb_upper[cb_rows]
+            k = len(cb_idx)
+            S1 = sp.csr_matrix((np.ones(k), (np.arange(k), cb_idx)), shape=(k, n))
+            Sc = s.centre_back_weight * S1
+            StWS_cb = s.centre_back_weight * (S1.T @ S1).tocsc()
+            cb_start = float(np.linalg.norm(np.diff(X[self.cb_upper], axis=0), axis=1).sum())
         StWS_lm = StWS
         if nf:
             from scipy.spatial import cKDTree  # noqa: PLC0415
@@ -770,6 +883,9 @@ class Corresponder:
         for level, (ws, reject) in enumerate(zip(s.stiffness, s.reject, strict=True)):
             fold_on = nf > 0 and level >= len(s.stiffness) - s.fold_levels
             StWS = StWS_lm + (Sf.T @ sp.diags(1.0 / wf) @ Sf).tocsc() if fold_on else StWS_lm
+            cb_level = cb_on and level < s.centre_back_levels
+            if cb_level:
+                StWS = StWS + StWS_cb
             # preconditioner of the level: the same system with the data blocks
             # replaced by the identity
             lu = splu((ws * self.L + eye + StWS).tocsc())
@@ -803,6 +919,8 @@ class Corresponder:
                 rhs = rhs + s.hem_weight * self._hem_rhs(X)
                 if fold_on:
                     rhs = rhs + Sf.T @ self._fold_targets(X, scan_tree, V, s.fold_reach)[on_fold]
+                if cb_level:
+                    rhs = rhs + Sc.T @ self._centre_back_targets(X, dims, scene, cb_start)[cb_rows]
                 X = self._solve_blocks(ws, StWS, A, rhs, X, lu)
             log.info(
                 "correspond: stiffness level %d/%d (%g) done, %d iterations, %.1f s",
@@ -833,6 +951,29 @@ class Corresponder:
             "edge_stretch": _edge_stretch(self.V, X, self.F),
         }
         return X, figures
+
+
+def _chains(E: np.ndarray) -> list[np.ndarray]:
+    """Vertex chains ((k,) int each, in order) of edges ``E`` ((e, 2) int) that form open paths."""
+    adj: dict = {}
+    for a, b in E:
+        adj.setdefault(int(a), []).append(int(b))
+        adj.setdefault(int(b), []).append(int(a))
+    seen, out = set(), []
+    for start in sorted(v for v, nb in adj.items() if len(nb) == 1):
+        if start in seen:
+            continue
+        chain, prev, cur = [start], -1, start
+        seen.add(start)
+        while True:
+            nxt = [v for v in adj[cur] if v != prev]
+            if not nxt:
+                break
+            prev, cur = cur, nxt[0]
+            chain.append(cur)
+            seen.add(cur)
+        out.append(np.asarray(chain, np.int64))
+    return out
 
 
 def _rotations(S: np.ndarray, iterations: int = 6) -> np.ndarray:
@@ -894,11 +1035,20 @@ def correspond(
     settings=None,
     dims=None,
     template_dims=None,
+    centre_back=None,
 ):
     """One call: the template's vertices ((n, 3), cm) on scan ``V``, ``F`` and the
-    figures; ``dims`` and ``template_dims`` (cm) as in :meth:`Corresponder.fit`."""
+    figures; ``dims``, ``template_dims`` (cm) and ``centre_back`` (the template's
+    着丈 edge set) as in :class:`Corresponder`."""
     co = Corresponder(
-        template_V, template_F, face_part, part_names, uv, settings=settings, template_dims=template_dims
+        template_V,
+        template_F,
+        face_part,
+        part_names,
+        uv,
+        settings=settings,
+        template_dims=template_dims,
+        centre_back=centre_back,
     )
     return co.fit(V, F, dims=dims)
 
@@ -938,6 +1088,7 @@ def run(registered_ply, template_dir, out_ply, out_json, *, body=None, sizing=No
             settings=CorrespondSettings(**settings),
             dims=dims,
             template_dims=t["dims"],
+            centre_back=t.get("edges_kitake"),
         )
     except CorrespondError as exc:
         raise CorrespondError(f"{registered_ply}: {exc}") from None

@@ -18,7 +18,9 @@ import trimesh
 
 from kimono_pipeline.clean import run as clean
 from kimono_pipeline.correspond import (
+    Corresponder,
     CorrespondError,
+    _chains,
     _rotations,
     closest_on_segments,
     loop_gaps,
@@ -92,6 +94,24 @@ def test_loop_gaps_measure_a_slit_and_a_circle():
     )
 
 
+def test_centre_back_is_the_two_chains_of_the_kitake_line():
+    with np.load(TEMPLATE / "template.npz") as t:
+        V, F, fp, uv = t["V"], t["F"], t["face_part"], t["uv_corners"]
+        names = [str(p) for p in t["part_names"]]
+        E, dims = t["edges_kitake"], json.loads(str(t["dims_json"]))
+    co = Corresponder(V, F, fp, names, uv, template_dims=dims, centre_back=E)
+    lower, upper = V[co.cb_lower], V[co.cb_upper]
+    assert np.abs(lower[:, 0]).max() < 1e-6 and np.abs(upper[:, 0]).max() < 1e-6  # the centre plane
+    assert lower[0, 1] < 3.0 and np.all(np.diff(lower[:, 1]) > 0)  # from the hem up
+    assert upper[0, 1] == pytest.approx(88.05, abs=0.5) and upper[-1, 1] > 125  # the fold to the neck
+    # the two chains are the whole line: 着丈 on the template, and the template arc from the top
+    length = np.linalg.norm(np.diff(lower, axis=0), axis=1).sum() + co.cb_from_top[0]
+    assert length == pytest.approx(dims["kitake"], rel=0.002)
+    assert [len(c) for c in _chains(np.array([[0, 1], [1, 2], [5, 4]]))] == [3, 2]
+    with pytest.raises(CorrespondError, match="two chains"):
+        Corresponder(V, F, fp, names, uv, template_dims=dims, centre_back=E[: len(E) // 3])
+
+
 def test_template_openings_are_the_garment_openings():
     V, F, fp, names, dims = _template()
     op = template_openings(V, F, fp, names)
@@ -107,15 +127,23 @@ def test_template_openings_are_the_garment_openings():
 
 
 @pytest.mark.parametrize(
-    ("scan_id", "mean_mm", "p95_mm", "sleeve_dy_mm"),
-    [("L_11AR", 1.9, 3.3, 1.0), ("S_7AR", 2.0, 5.4, 1.0), ("M_long_arm", 3.0, 7.8, 3.2)],
+    ("scan_id", "mean_mm", "p95_mm", "sleeve_dy_mm", "centre_back_mm"),
+    [
+        ("L_11AR", 1.9, 3.3, 1.0, 2.0),
+        ("S_7AR", 2.0, 5.4, 1.0, 4.5),
+        ("M_long_arm", 3.0, 7.3, 3.2, 7.5),
+        ("tall_9AT", 3.4, 7.8, 2.5, 8.5),
+    ],
 )
-def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm):
-    # measured (benchmarks/correspond_report.py): L_11AR 1.67 / 3.00 mm, S_7AR 1.78 / 4.89 mm,
-    # M_long_arm 2.74 / 7.13 mm; without the sleeves' top fold 1.66 / 3.00, 1.87 / 4.98 and
-    # 3.32 / 7.52 (M_long_arm's sleeves 4.8 mm too high, now 2.6); with a per-face scale of
-    # 0.85-1.2 and without the sizing's stretch 1.87 / 3.56, 2.32 / 6.24 and 4.63 / 8.60; before
-    # the cuffs and underarm openings kept their length 2.14 / 4.09, 2.60 / 7.47 and 5.06 / 10.75
+def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm, centre_back_mm):
+    # measured (benchmarks/correspond_report.py): L_11AR 1.62 / 2.97 mm, S_7AR 1.72 / 4.69 mm,
+    # M_long_arm 2.71 / 6.75 mm, tall_9AT 3.14 / 7.24; without the centre back's length 1.67 /
+    # 3.00, 1.78 / 4.89, 2.74 / 7.13 and 3.44 / 9.67 (the centre back above the fold, mean error
+    # 1.1, 3.6, 6.3 and 7.1 mm, was 1.4, 4.0, 8.7 and 11.7); without the sleeves' top fold (and
+    # the centre back) 1.66 / 3.00, 1.87 / 4.98 and 3.32 / 7.52 (M_long_arm's sleeves 4.8 mm
+    # too high, now 2.7); with a per-face scale of 0.85-1.2 and without the sizing's stretch
+    # 1.87 / 3.56, 2.32 / 6.24 and 4.63 / 8.60; before the cuffs and underarm openings kept
+    # their length 2.14 / 4.09, 2.60 / 7.47 and 5.06 / 10.75
     d = RAW / scan_id
     clean(d, tmp_path / "c.ply", tmp_path / "c.json")
     rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
@@ -130,8 +158,12 @@ def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm, 
     with np.load(TEMPLATE / "template.npz") as t:
         names = [str(p) for p in t["part_names"]]
         sleeves = np.unique(t["F"][np.isin(t["face_part"], [names.index("sode_L"), names.index("sode_R")])])
+        centre_back = _chains(t["edges_kitake"])
     # a sleeve slides freely up and down in its own plane: its height is the top fold's
     assert abs(10.0 * (X - true)[sleeves, 1].mean()) < sleeve_dy_mm
+    # the back, smooth and with its neckline hidden, slides along itself: 着丈 holds it
+    upper = max(centre_back, key=lambda c: true[c, 1].max())
+    assert e[upper].mean() < centre_back_mm
     assert fig["surface_distance_cm"]["mean"] < 0.08  # cm; measured 0.050 and 0.060
     assert fig["openings_used"] == ["hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R"]
     sized = fig["sized_stretch"]

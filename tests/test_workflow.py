@@ -366,7 +366,10 @@ def test_rejected_scan_stops_the_library_and_keeps_the_last_one(work, extra_scan
     r = subprocess.run(SNAKEMAKE + ["--cores", "2"], cwd=work, capture_output=True, text=True)
     out = r.stdout + r.stderr
     assert r.returncode != 0
-    assert "results/correspond_scan/tall_mixup.ply (scan tall_mixup): rejected: kitake measures" in out
+    # 裄 gives it away (-11 %): the correspondence takes the centre back's length and the
+    # skirt's from the manifest body's sizing, so 着丈 comes out only 5.9 % short (6.7 % with
+    # the skirt's alone)
+    assert "results/correspond_scan/tall_mixup.ply (scan tall_mixup): rejected: yuki measures" in out
     assert {p.name: p.read_bytes() for p in lib.iterdir()} == before
     for rule in ("clean_scan", "register_scan", "correspond_scan"):
         for p in (work / "results" / rule).glob("tall_mixup.*"):
