@@ -203,10 +203,11 @@ class CorrespondSettings:
     #: (:meth:`Corresponder._centre_back_targets`; ``centre_back_hidden`` cm of
     #: the skirt's line lie under the fold), in the first ``centre_back_levels``
     #: stiffness levels: there the stiff ASAP term carries the back with the
-    #: line; held in the soft levels too, the line moves alone and the collar
-    #: tears (衿肩あき up to 10 % off). 13 shipped scans: 2.44 -> 2.37 mm mean,
-    #: 5.99 -> 5.61 p95, tall_9AT 3.44 -> 3.14 / 9.67 -> 7.28 (3 levels:
-    #: 2.39 / 5.62; all 5: 2.45 / 5.88; weight 20: 2.37 / 5.58; 3: 2.40 / 5.79)
+    #: line; held in the soft levels too, the line moves alone and drags the back
+    #: neckline (衿肩あき 10 % off on M_long_arm, 8.2 % now, 6.9 % without the
+    #: term). 13 shipped scans: 2.44 -> 2.37 mm mean, 5.99 -> 5.61 p95, tall_9AT
+    #: 3.44 -> 3.14 / 9.67 -> 7.24 (3 levels: 2.39 / 5.62; all five: 2.45 / 5.88;
+    #: with rows on the collar band too, weight 20 or 3: 2.37 / 5.58, 2.40 / 5.79)
     centre_back_weight: float = 10.0
     centre_back_hidden: float = 2.5
     centre_back_levels: int = 2
