@@ -31,8 +31,10 @@ any closest-point method), so the garment's own openings anchor it:
    point on their labelled scan boundary), except where the opening is
    narrower than the scanner resolves and at the back of the neckline, where
    the dress form's neck hides the collar's edge. The sleeves' bottom folds, which the
-   scan loses, are pushed out to the scan's extreme beneath them (never in).
-   Stiffness goes from stiff to soft; each
+   scan loses, are pushed out to the scan's extreme beneath them (never in);
+   their top folds are held at the scan's ridge. With the scan's dimensions,
+   the centre back's 着丈 line is held at its length in the stiffest levels
+   (the back slides along itself otherwise). Stiffness goes from stiff to soft; each
    level's system is solved by conjugate gradients preconditioned by a
    factorisation made once per level.
 
