@@ -19,7 +19,9 @@ any closest-point method), so the garment's own openings anchor it:
    the skirt and the widths of the collar and the upper body, the ratio of the
    scan's tailoring dimensions (the sizing of the body it was tailored for) to
    the template's (:data:`SIZED_STRETCH`); for the rest, or without a body,
-   measured on the current fit;
+   measured on the current fit. Along the upper body, the rows the tailoring
+   puts at a known depth below the shoulder fold (:func:`key_row_depths`)
+   share that length out between them;
    the ASAP term's per-face scale beyond it is clamped (by default to none:
    an ARAP term), and along the openings, whose hemmed edges do not stretch,
    there is none; the cuffs and the openings
@@ -92,6 +94,34 @@ SIZED_STRETCH = (
     ("tomoeri", None, ("erihaba",), ()),
     ("migoro", "", ("katahaba",), ()),
 )
+
+#: Rows of the upper body that the tailoring puts at a known depth below the
+#: shoulder fold (cm along the bolt; kimono_tailoring.md): the back neckline
+#: (繰越), the collar band's lower edge (+ 衿幅 / 2, the collar worn folded),
+#: the armhole's bottom (袖付), the 剣先 (衽下がり) and the 身八つ口's bottom
+#: (袖付 + 身八つ口).
+KEY_ROWS = {
+    "neckline": ("kurikoshi",),
+    "collar_band": ("kurikoshi", "erihaba/2"),
+    "armhole_bottom": ("sodetsuke",),
+    "kensaki": ("okumisagari",),
+    "miyatsuguchi_bottom": ("sodetsuke", "miyatsuguchi"),
+}
+
+
+def key_row_depths(dims: dict) -> dict:
+    """Depth (cm below the shoulder fold, along the bolt) of each row of
+    :data:`KEY_ROWS` for tailoring dimensions ``dims`` (cm)."""
+    out = {}
+    for row, keys in KEY_ROWS.items():
+        total = 0.0
+        for k in keys:
+            name, _, half = k.partition("/")
+            if name not in dims:
+                raise CorrespondError(f"dims: no {name!r} (cm) for the upper body's key rows")
+            total += dims[name] / (2.0 if half else 1.0)
+        out[row] = total
+    return out
 
 
 class CorrespondError(ValueError):
@@ -222,6 +252,19 @@ class CorrespondSettings:
     #: the pieces' stretch from the scan's tailoring dimensions (:data:`SIZED_STRETCH`)
     #: when :meth:`Corresponder.fit` is given them; False: measured on the fit
     sized_stretch: bool = True
+    #: with the scan's dimensions, the upper body's rows between the
+    #: :data:`KEY_ROWS` take the length the tailoring gives them
+    #: (:meth:`Corresponder.key_row_stretch`), and so do the centre back's
+    #: targets. A smaller kimono has a shorter 袖付 and 衽下がり but the same
+    #: 身八つ口, so its rows there are not the template's rows scaled; the
+    #: 身八つ口's hemmed body side, held at the template's edge lengths, kept
+    #: them so, and petite_7AP's body came out up to 9 mm low between the
+    #: 身八つ口's bottom and the armhole. 13 shipped scans: 2.37 -> 2.34 mm mean,
+    #: 5.61 -> 5.45 p95, petite_7AP 3.32 / 9.56 -> 2.99 / 7.50, the others within
+    #: 0.04 mm (with the rows above the ohashori band only: 3.00 / 7.56; the
+    #: rest shape alone, without the 身八つ口's edges, 3.15 / 8.28; the centre
+    #: back alone 3.31 / 9.17)
+    key_rows: bool = True
 
 
 # ----------------------------------------------------------------------------- loops
@@ -490,6 +533,28 @@ class Corresponder:
         ]
         self.area = 0.5 * np.linalg.norm(_face_normals(self.V, F), axis=1)
         self.group_area = np.bincount(self.group, self.area)
+        self._init_key_rows()
+
+    def _init_key_rows(self) -> None:
+        """Depth below the shoulder fold (cm along the bolt) of the upper
+        body's faces (``row_depth``, (m,), NaN elsewhere) and vertices
+        (``vertex_depth``, (n,)): the body panel runs from the front hem over
+        the shoulder fold, the middle of its piece, to the back hem."""
+        from .bolt import cutting_layout  # noqa: PLC0415
+
+        self.row_depth = np.full(len(self.F), np.nan)
+        self.vertex_depth = np.full(len(self.V), np.nan)
+        if self.template_dims is None:
+            return
+        layout = cutting_layout(self.template_dims)
+        gname = np.asarray(self.group_name)[self.group]
+        for part in ("migoro_L", "migoro_R"):
+            r = layout.rects[part]
+            m = np.isin(gname, (part, part + "/band"))  # the upper body, not the skirt
+            d = np.abs(self.uv[m, :, 1] - (r.v0 + 0.5 * r.length))  # (k, 3)
+            self.row_depth[m] = d.mean(axis=1)
+            self.vertex_depth[self.F[m].ravel()] = d.ravel()
+        self.key_depth = key_row_depths(self.template_dims)
 
     def _init_hems(self) -> None:
         """The edges along :attr:`CorrespondSettings.hem_openings`: ``Dh``
@@ -505,11 +570,11 @@ class Corresponder:
         self.hem_ij = (i, j)
         self.hem_len = np.linalg.norm(self.V[i] - self.V[j], axis=1)
 
-    def _hem_rhs(self, X: np.ndarray) -> np.ndarray:
-        """Right-hand side of the hem rows: each edge at its template length,
+    def _hem_rhs(self, X: np.ndarray, length: np.ndarray) -> np.ndarray:
+        """Right-hand side of the hem rows: each edge at ``length`` ((k,) cm),
         in its current direction."""
         d = X[self.hem_ij[0]] - X[self.hem_ij[1]]
-        d *= (self.hem_len / np.maximum(np.linalg.norm(d, axis=1), 1e-12))[:, None]
+        d *= (length / np.maximum(np.linalg.norm(d, axis=1), 1e-12))[:, None]
         return self.Dh @ d
 
     def _init_sleeve_fold(self, uv, face_part, part_names) -> None:
@@ -593,7 +658,8 @@ class Corresponder:
         ``centre_back_hidden`` cm under the fold, which keeps the template's
         length sized by 着丈. Of the rest, the part from the 身八つ口's bottom
         level to the collar (袖付 + 身八つ口 - 繰越 long) is sized by those
-        dimensions and the part below it takes the remainder. Each vertex keeps
+        dimensions, between the :data:`KEY_ROWS` (:attr:`CorrespondSettings.key_rows`),
+        and the part below it takes the remainder. Each vertex keeps
         its template arc length within its part; the targets are put on the
         current line (continued along its top tangent where it must grow),
         then onto the scan. The upper chain's length stays within
@@ -612,7 +678,12 @@ class Corresponder:
         a = self.cb_from_top  # template arc length from the collar down, (k,)
         a_t = self.cb_from_top[0]
         far = (a_t - top_t) if a_t > top_t else 1.0
-        want_from_top = np.where(a <= top_t, a * top / top_t, top + (a - top_t) * (total - top) / far)
+        knots = self._key_row_knots(dims)
+        if knots is None:
+            sized = a * top / top_t
+        else:  # depth below the shoulder fold, template -> scan, less the 繰越
+            sized = np.interp(td["kurikoshi"] + a, *knots) - dims["kurikoshi"]
+        want_from_top = np.where(a <= top_t, sized, top + (a - top_t) * (total - top) / far)
         want = total - want_from_top
         P = X[self.cb_upper]
         seg = np.linalg.norm(np.diff(P, axis=0), axis=1)
@@ -676,10 +747,64 @@ class Corresponder:
                     out[g] = r
         return out
 
-    def _part_rest(self, X: np.ndarray, sized: np.ndarray | None = None):
+    def _key_row_knots(self, dims: dict | None):
+        """(template, scan) depths (cm, increasing) of the shoulder fold and the
+        :data:`KEY_ROWS`, or None when they are not used: no ``dims``, no
+        template dimensions or UV, :attr:`CorrespondSettings.key_rows` off, or
+        rows of ``dims`` not in the template's order."""
+        if dims is None or self.uv is None or self.template_dims is None or not self.s.key_rows:
+            return None
+        want = key_row_depths(dims)
+        rows = sorted(self.key_depth, key=self.key_depth.get)
+        t = np.array([0.0] + [self.key_depth[r] for r in rows])
+        b = np.array([0.0] + [want[r] for r in rows])
+        if np.any(np.diff(b) <= 0.0):
+            log.warning("correspond: these dimensions' key rows are not in the template's order; not used")
+            return None
+        return t, b
+
+    def key_row_stretch(self, dims: dict | None) -> tuple[np.ndarray, np.ndarray]:
+        """The stretch along the bolt that the :data:`KEY_ROWS` of ``dims`` (cm)
+        give the upper body: each row interval between two key rows takes the
+        length the tailoring gives it, the rows inside it share it evenly.
+
+        Returns
+        -------
+        faces : (m,) float
+            Factor on each face's stretch along the bolt, 1 off the upper
+            body, below the lowest key row and without ``dims``; normalised to
+            an area-weighted mean of 1 over each stretch group, whose own
+            stretch stays measured on the fit.
+        hems : (k,) float
+            Factor on each hem edge's length (:meth:`_init_hems`): the
+            身八つ口's body side shares its length out so too.
+        """
+        faces = np.ones(len(self.F))
+        hems = np.ones(len(self.hem_len))
+        knots = self._key_row_knots(dims)
+        if knots is None:
+            return faces, hems
+        t, b = knots
+        slope = np.diff(b) / np.diff(t)
+
+        def at(depth):
+            j = np.searchsorted(t, depth, side="right") - 1
+            ok = np.isfinite(depth) & (depth < t[-1])
+            return np.where(ok, slope[np.clip(j, 0, len(slope) - 1)], 1.0)
+
+        faces = at(self.row_depth)
+        ng = len(self.group_area)
+        faces /= (np.bincount(self.group, self.area * faces, ng) / self.group_area)[self.group]
+        i, j = self.hem_ij
+        di, dj = self.vertex_depth[i], self.vertex_depth[j]
+        hems = np.where(np.isfinite(di) & np.isfinite(dj), at(0.5 * (di + dj)), 1.0)
+        return faces, hems
+
+    def _part_rest(self, X: np.ndarray, sized: np.ndarray | None = None, rows: np.ndarray | None = None):
         """ASAP rest shape: the template with each stretch group's u and v
         stretch measured on ``X`` (area-weighted mean over the group, clamped),
-        or ``sized`` ((g, 2), :meth:`stretch_of_dims`) where that is not NaN.
+        or ``sized`` ((g, 2), :meth:`stretch_of_dims`) where that is not NaN;
+        the stretch along the bolt times ``rows`` ((m,), :meth:`key_row_stretch`).
 
         A stretch linear in the bolt position measured worse (4.35 against
         4.15 mm on the 11 shipped scans): it follows the fit's own errors.
@@ -691,6 +816,8 @@ class Corresponder:
         if sized is not None:
             ab = np.where(np.isnan(sized), ab, sized)
         ab = ab[self.group]
+        if rows is not None:
+            ab = ab * np.stack([np.ones(len(rows)), rows], 1)
         dp = np.einsum("mij,mkj->mki", self.J0, self.duv * ab[:, None, :])
         return dp, np.einsum("mk,mki,mki->m", self.w, dp, dp)
 
@@ -785,6 +912,8 @@ class Corresponder:
         V = np.asarray(V, float)
         F = np.asarray(F, np.int64)
         sized = self.stretch_of_dims(dims if s.sized_stretch else None)
+        rows, hem_factor = self.key_row_stretch(dims)
+        hem_len = self.hem_len * hem_factor
         # start: the template stretched to the scan's height above the floor
         # (both hems are worn just above it; the girths differ far less)
         floor = self.V[:, 1].min()
@@ -917,9 +1046,9 @@ class Corresponder:
                 A = A + s.damping * np.eye(3)
                 b = b + s.damping * X
                 if self.uv is not None:
-                    rest = self._part_rest(X, sized)
+                    rest = self._part_rest(X, sized, rows)
                 rhs = ws * self._asap_rhs(X, *rest) + b + s.landmark_weight * (S.T @ landmarks(X, reject))
-                rhs = rhs + s.hem_weight * self._hem_rhs(X)
+                rhs = rhs + s.hem_weight * self._hem_rhs(X, hem_len)
                 if fold_on:
                     rhs = rhs + Sf.T @ self._fold_targets(X, scan_tree, V, s.fold_reach)[on_fold]
                 if cb_level:
@@ -949,6 +1078,8 @@ class Corresponder:
                 self.group_name[g]: [None if np.isnan(r) else float(r) for r in sized[g]]
                 for g in np.flatnonzero(~np.isnan(sized).all(axis=1))
             },
+            # cm below the shoulder fold; None: not used
+            "key_rows_cm": None if self._key_row_knots(dims) is None else key_row_depths(dims),
             "landmarks": int(len(lm_idx)),
             "surface_distance_cm": _stats(dist),
             "edge_stretch": _edge_stretch(self.V, X, self.F),

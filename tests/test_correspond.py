@@ -133,11 +133,14 @@ def test_template_openings_are_the_garment_openings():
         ("S_7AR", 2.0, 5.4, 1.0, 4.5),
         ("M_long_arm", 3.0, 7.3, 3.2, 7.5),
         ("tall_9AT", 3.4, 7.8, 2.5, 8.5),
+        ("petite_7AP", 3.2, 8.0, 1.0, 4.0),
     ],
 )
 def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm, centre_back_mm):
     # measured (benchmarks/correspond_report.py): L_11AR 1.62 / 2.97 mm, S_7AR 1.72 / 4.69 mm,
-    # M_long_arm 2.71 / 6.75 mm, tall_9AT 3.14 / 7.24; without the centre back's length 1.67 /
+    # M_long_arm 2.71 / 6.75 mm, tall_9AT 3.14 / 7.24, petite_7AP 3.00 / 7.56 (centre back 3.0,
+    # sleeves 0.0); without the upper body's key rows petite_7AP 3.32 / 9.56 (its back 9 mm low
+    # at the 身八つ口), the others the same within 0.01; without the centre back's length 1.67 /
     # 3.00, 1.78 / 4.89, 2.74 / 7.13 and 3.44 / 9.67 (the centre back above the fold, mean error
     # 1.1, 3.6, 6.3 and 7.1 mm, was 1.4, 4.0, 8.7 and 11.7); without the sleeves' top fold (and
     # the centre back) 1.66 / 3.00, 1.87 / 4.98 and 3.32 / 7.52 (M_long_arm's sleeves 4.8 mm
@@ -334,3 +337,59 @@ def test_sized_stretch_is_the_true_pieces_stretch():
                 tol = {"migoro_L": 0.055, "migoro_R": 0.055, "migoro_L/skirt": 0.008, "migoro_R/skirt": 0.008}
                 tol = tol.get(name, 0.012 if "eri" in name else 0.002)
                 assert got[g, ax] == pytest.approx(true, abs=tol), (sid, name, ax)
+
+
+def test_key_row_stretch_is_the_true_rows_stretch():
+    """The upper body's stretch along the bolt that the key rows give, against
+    the generator's true UVs of each scanned size: exact between two key rows;
+    across the 身八つ口's bottom -> 剣先 interval, where the generator puts one
+    more row (the fronts' crossing, a matter of drape) that the sizing does not
+    give, exact in sum."""
+    from kimono_pipeline.correspond import KEY_ROWS, key_row_depths
+    from kimono_pipeline.sizing import body_dimensions
+
+    with np.load(TEMPLATE / "template.npz") as t:
+        TV, TF, fp, uv = t["V"], t["F"], t["face_part"], t["uv_corners"]
+        names = [str(p) for p in t["part_names"]]
+        tdims = json.loads(str(t["dims_json"]))
+    co = Corresponder(TV, TF, fp, names, uv, template_dims=tdims)
+    upper = np.isfinite(co.row_depth)
+    assert upper.sum() > 2000 and co.row_depth[upper].max() > co.key_depth["miyatsuguchi_bottom"]
+    faces, hems = co.key_row_stretch(tdims)
+    assert np.all(faces == 1.0) and np.all(hems == 1.0)
+    assert np.all(co.key_row_stretch(None)[0] == 1.0)
+    lo, hi = co.key_depth["kensaki"], co.key_depth["miyatsuguchi_bottom"]
+    crossing = upper & (co.row_depth > lo) & (co.row_depth < hi)
+    d0 = np.ptp(uv[:, :, 1], axis=1)
+    body_side = np.isfinite(co.vertex_depth[co.hem_ij[0]]) & np.isfinite(co.vertex_depth[co.hem_ij[1]])
+    assert body_side.sum() >= 20  # the 身八つ口's body side, front and back, left and right
+    rows = {r["id"]: r for r in load_manifest(RAW / "manifest.tsv")}
+    changed = 0
+    for sid in rows:
+        dims = body_dimensions(rows[sid])
+        t, b = co._key_row_knots(dims)
+        slope = np.diff(b) / np.diff(t)
+        f = np.where(
+            upper & (co.row_depth < t[-1]),
+            slope[np.clip(np.searchsorted(t, co.row_depth, side="right") - 1, 0, len(slope) - 1)],
+            1.0,
+        )
+        true_uv = np.load(RAW / sid / "truth" / "uv_corners.npy")
+        ratio = np.ptp(true_uv[:, :, 1], axis=1) / np.maximum(d0, 1e-9)
+        rows_ok = upper & ~crossing & (co.row_depth < hi) & (d0 > 0.1)  # faces spanning two rows
+        assert np.abs(f[rows_ok] - ratio[rows_ok]).max() < 2e-4, sid  # the truth is float32
+        m = crossing & (d0 > 0.1)
+        # measured within 0.07 %: the rows across it differ a little in area
+        assert (co.area[m] * f[m]).sum() == pytest.approx((co.area[m] * ratio[m]).sum(), rel=0.002), sid
+        want = key_row_depths(dims)
+        assert set(want) == set(KEY_ROWS)
+        # the 身八つ口's body side keeps its length (the same 身八つ口 in every size)
+        faces, hems = co.key_row_stretch(dims)
+        L = co.hem_len[body_side]
+        assert (L * hems[body_side]).sum() == pytest.approx(L.sum(), rel=1e-9)
+        moved = any(want[r] != co.key_depth[r] for r in ("armhole_bottom", "kensaki"))
+        assert np.allclose(hems[body_side], 1.0) != moved, sid
+        changed += moved
+        g = co.group[upper][0]
+        assert np.average(faces[co.group == g], weights=co.area[co.group == g]) == pytest.approx(1.0)
+    assert changed >= 1  # petite_7AP: 袖付 19.7 cm, 衽下がり 20.83 (the template's 20.83, 22.73)
