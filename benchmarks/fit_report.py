@@ -20,7 +20,8 @@ Before the leave-one-out: how far each corresponded scan's frame lies from its
 true frame, relative to the base's, as registered and in the garment frame the
 library builds in (library.to_garment_frame).
 
-Vertex errors in mm after the best rigid motion (Kabsch), and raw. Targets
+Vertex errors in mm after the best rigid motion (Kabsch), and raw; for the
+fit itself also per bolt piece. Targets
 (issue 5): kitake and maehaba within 0.2 %, mean within 0.5 %, max within 1.5 %;
 vertex error mean <= 4 mm and p95 <= 10 mm. Ablations: the prior alone, the
 weights without the final dimension correction, and the published L1 fit
@@ -49,13 +50,25 @@ FRESH = [
 ]
 
 
-def kabsch_errors(X: np.ndarray, Y: np.ndarray):
-    """(Kabsch mean, Kabsch p95, raw mean) of |X - Y| in mm, X and Y in cm."""
+def kabsch_vertex_errors(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """(n,) |X - Y| in mm after the best rigid motion of X onto Y (cm)."""
     mx, my = X.mean(0), Y.mean(0)
     U, _, Vt = np.linalg.svd((X - mx).T @ (Y - my))
     R = U @ np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))]) @ Vt
-    e = 10 * np.linalg.norm((X - mx) @ R + my - Y, axis=1)
+    return 10 * np.linalg.norm((X - mx) @ R + my - Y, axis=1)
+
+
+def kabsch_errors(X: np.ndarray, Y: np.ndarray):
+    """(Kabsch mean, Kabsch p95, raw mean) of |X - Y| in mm, X and Y in cm."""
+    e = kabsch_vertex_errors(X, Y)
     return e.mean(), np.percentile(e, 95), 10 * np.linalg.norm(X - Y, axis=1).mean()
+
+
+def piece_errors(e: np.ndarray, template: dict) -> dict:
+    """Mean of the vertex errors ``e`` ((n,) mm) over each bolt piece's vertices."""
+    F, fp = template["F"], template["face_part"]
+    names = template["part_names"]
+    return {names[i]: float(e[np.unique(F[fp == i])].mean()) for i in np.unique(fp)}
 
 
 def loo_library(rows, V, base_scan, drop, template, parts, sets) -> dict:
@@ -109,6 +122,7 @@ def shape_rows(lib: dict, pm: dict, settings: fm.FitSettings, sizing: dict, body
         f = fm.Fitter(lib, pm, s, sizing=sizing)
         res, target = fm.fit_body(f, body)
         if name == "ours":
+            out["vertex errors"] = kabsch_vertex_errors(res["V"], truth)
             p = np.array([float(body[k]) for k in f.body_fields])
             out["prior alone"] = kabsch_errors(f.shape(f.prior_weights(p)), truth)
             out["extrapolation"] = bool(res["extrapolation"])
@@ -195,6 +209,12 @@ def main() -> None:
             f"{k:28s}" + "".join(f"{row[n][0]:9.2f} /{row[n][1]:6.2f} ({row[n][2]:5.2f})" for n in names),
             row["extrapolation"],
         )
+    pieces = [t["part_names"][i] for i in np.unique(t["face_part"])]
+    print("== ours per bolt piece (mm, Kabsch mean over the piece's vertices)")
+    print(f"{'body':28s}" + "".join(f"{n:>10s}" for n in pieces))
+    for k, row in table.items():
+        pe = piece_errors(row["vertex errors"], t)
+        print(f"{k:28s}" + "".join(f"{pe[n]:10.2f}" for n in pieces))
     for group in ("LOO", "fresh"):
         rs = [row for k, row in table.items() if k.startswith(group)]
         for n in names:
