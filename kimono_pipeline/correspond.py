@@ -19,9 +19,9 @@ any closest-point method), so the garment's own openings anchor it:
    the skirt and the widths of the collar and the upper body, the ratio of the
    scan's tailoring dimensions (the sizing of the body it was tailored for) to
    the template's (:data:`SIZED_STRETCH`); for the rest, or without a body,
-   measured on the current fit. Along the upper body, the rows the tailoring
-   puts at a known depth below the shoulder fold (:func:`key_row_depths`)
-   share that length out between them;
+   measured on the current fit. Along the upper body and the sleeves, the
+   rows the tailoring puts at a known depth below the fold
+   (:func:`key_row_depths`) share that length out between them;
    the ASAP term's per-face scale beyond it is clamped (by default to none:
    an ARAP term), and along the openings, whose hemmed edges do not stretch,
    there is none; the cuffs and the openings
@@ -95,33 +95,47 @@ SIZED_STRETCH = (
     ("migoro", "", ("katahaba",), ()),
 )
 
-#: Rows of the upper body that the tailoring puts at a known depth below the
-#: shoulder fold (cm along the bolt; kimono_tailoring.md): the back neckline
-#: (繰越), the collar band's lower edge (+ 衿幅 / 2, the collar worn folded),
-#: the armhole's bottom (袖付), the 剣先 (衽下がり) and the 身八つ口's bottom
-#: (袖付 + 身八つ口).
-KEY_ROWS = {
-    "neckline": ("kurikoshi",),
-    "collar_band": ("kurikoshi", "erihaba/2"),
-    "armhole_bottom": ("sodetsuke",),
-    "kensaki": ("okumisagari",),
-    "miyatsuguchi_bottom": ("sodetsuke", "miyatsuguchi"),
-}
+#: The pieces whose rows :func:`key_row_depths` places, by the family name it
+#: uses: the body panels (their upper body; the skirt has no such rows) and the
+#: sleeves. Each runs along the bolt over a fold in the middle of its piece.
+KEY_ROW_PIECES = {"migoro": ("migoro_L", "migoro_R"), "sode": ("sode_L", "sode_R")}
 
 
 def key_row_depths(dims: dict) -> dict:
-    """Depth (cm below the shoulder fold, along the bolt) of each row of
-    :data:`KEY_ROWS` for tailoring dimensions ``dims`` (cm)."""
-    out = {}
-    for row, keys in KEY_ROWS.items():
-        total = 0.0
-        for k in keys:
-            name, _, half = k.partition("/")
-            if name not in dims:
-                raise CorrespondError(f"dims: no {name!r} (cm) for the upper body's key rows")
-            total += dims[name] / (2.0 if half else 1.0)
-        out[row] = total
-    return out
+    """Depth (cm along the bolt) of the rows the tailoring places, per piece
+    family of :data:`KEY_ROW_PIECES`, for tailoring dimensions ``dims`` (cm).
+
+    Below the body panel's shoulder fold: the back neckline (繰越), the collar
+    band's lower edge (+ 衿幅 / 2, the collar worn folded), the armhole's bottom
+    (袖付), the 剣先 (衽下がり) and the 身八つ口's bottom (袖付 + 身八つ口).
+    Below the sleeve's top fold: the same rows down to the armhole's bottom
+    (the sleeve is sewn on along them), the cuff opening's bottom (袖口), where
+    the rounded corner starts (袖丈 - 袖の丸み) and the bottom fold (袖丈)
+    (kimono_tailoring.md).
+    """
+    need = ("kurikoshi", "erihaba", "sodetsuke", "okumisagari", "miyatsuguchi", "sodeguchi", "sodetake")
+    for k in (*need, "sode_marumi"):
+        if k not in dims:
+            raise CorrespondError(f"dims: no {k!r} (cm) for the key rows of the body and the sleeves")
+    d = dims
+    top = {
+        "neckline": d["kurikoshi"],
+        "collar_band": d["kurikoshi"] + 0.5 * d["erihaba"],
+        "armhole_bottom": d["sodetsuke"],
+    }
+    return {
+        "migoro": {
+            **top,
+            "kensaki": d["okumisagari"],
+            "miyatsuguchi_bottom": d["sodetsuke"] + d["miyatsuguchi"],
+        },
+        "sode": {
+            **top,
+            "cuff_bottom": d["sodeguchi"],
+            "corner_top": d["sodetake"] - d["sode_marumi"],
+            "bottom_fold": d["sodetake"],
+        },
+    }
 
 
 class CorrespondError(ValueError):
@@ -208,9 +222,10 @@ class CorrespondSettings:
     ridge_weight: float = 10.0
     ridge_inset: float = 1.0
     ridge_offset: float = 0.2
-    #: openings whose edges keep the template's length: the sizing gives every
-    #: size the same 袖口 and 身八つ口 + 振り (kimono_tailoring.md), and a hemmed
-    #: edge neither stretches nor gathers. Where the scan closes an opening's
+    #: openings whose edges keep the template's length (shared out between the
+    #: key rows, see ``key_rows``): the sizing gives every size the same 袖口
+    #: and 身八つ口, and 振り changes only with 袖付 (kimono_tailoring.md), and a
+    #: hemmed edge neither stretches nor gathers. Where the scan closes an opening's
     #: narrow end, the data pulled those edges in (身八つ口 -10 %, 袖口 -7 %
     #: short); with them held, over the 13 shipped scans: 3.52 -> 3.32 mm mean,
     #: 7.81 -> 7.32 p95, 身八つ口 -0.1 %, 袖口 -0.3 % (all seven openings held,
@@ -252,18 +267,20 @@ class CorrespondSettings:
     #: the pieces' stretch from the scan's tailoring dimensions (:data:`SIZED_STRETCH`)
     #: when :meth:`Corresponder.fit` is given them; False: measured on the fit
     sized_stretch: bool = True
-    #: with the scan's dimensions, the upper body's rows between the
-    #: :data:`KEY_ROWS` take the length the tailoring gives them
-    #: (:meth:`Corresponder.key_row_stretch`), and so do the centre back's
-    #: targets. A smaller kimono has a shorter 袖付 and 衽下がり but the same
-    #: 身八つ口, so its rows there are not the template's rows scaled; the
-    #: 身八つ口's hemmed body side, held at the template's edge lengths, kept
-    #: them so, and petite_7AP's body came out up to 9 mm low between the
-    #: 身八つ口's bottom and the armhole. 13 shipped scans: 2.37 -> 2.34 mm mean,
-    #: 5.61 -> 5.45 p95, petite_7AP 3.32 / 9.56 -> 2.99 / 7.50, the others within
-    #: 0.04 mm (with the rows above the ohashori band only: 3.00 / 7.56; the
-    #: rest shape alone, without the 身八つ口's edges, 3.15 / 8.28; the centre
-    #: back alone 3.31 / 9.17)
+    #: with the scan's dimensions, the rows of the upper body and the sleeves
+    #: between their key rows (:func:`key_row_depths`) take the length the
+    #: tailoring gives them (:meth:`Corresponder.key_row_stretch`), in the rest
+    #: shape, along the hemmed openings and in the centre back's targets. A
+    #: kimono for a body under 150 cm has a shorter 袖付 and 衽下がり but the
+    #: same 身八つ口 and 袖口, so its rows are not the template's rows scaled: the
+    #: sleeve's one row between the armhole's bottom and the cuff's is 1.6 x as
+    #: long, and the 身八つ口's body side, held at the template's edge lengths,
+    #: kept petite_7AP's body up to 9 mm low between the 身八つ口's bottom and
+    #: the armhole. 13 shipped scans: 2.37 -> 2.28 mm mean, 5.61 -> 5.26 p95,
+    #: petite_7AP 3.32 / 9.56 -> 2.21 / 5.03, the others within 0.04 mm (the
+    #: upper body's rows alone: 2.34 / 5.45, petite_7AP 2.99 / 7.50; above the
+    #: ohashori band only 3.00 / 7.56; its rest shape alone, without the
+    #: 身八つ口's edges, 3.15 / 8.28; the centre back alone 3.31 / 9.17)
     key_rows: bool = True
 
 
@@ -536,24 +553,31 @@ class Corresponder:
         self._init_key_rows()
 
     def _init_key_rows(self) -> None:
-        """Depth below the shoulder fold (cm along the bolt) of the upper
-        body's faces (``row_depth``, (m,), NaN elsewhere) and vertices
-        (``vertex_depth``, (n,)): the body panel runs from the front hem over
-        the shoulder fold, the middle of its piece, to the back hem."""
+        """Depth below the fold (cm along the bolt) and piece family (index
+        into :data:`KEY_ROW_PIECES`, -1: none) of the faces (``row_depth``,
+        ``row_family``, (m,)) and vertices (``vertex_depth``,
+        ``vertex_family``, (n,)) of the upper body and the sleeves. A vertex on
+        both (the armhole seam, where both families' rows agree) is the
+        sleeve's."""
         from .bolt import cutting_layout  # noqa: PLC0415
 
         self.row_depth = np.full(len(self.F), np.nan)
         self.vertex_depth = np.full(len(self.V), np.nan)
+        self.row_family = np.full(len(self.F), -1)
+        self.vertex_family = np.full(len(self.V), -1)
         if self.template_dims is None:
             return
         layout = cutting_layout(self.template_dims)
         gname = np.asarray(self.group_name)[self.group]
-        for part in ("migoro_L", "migoro_R"):
-            r = layout.rects[part]
-            m = np.isin(gname, (part, part + "/band"))  # the upper body, not the skirt
-            d = np.abs(self.uv[m, :, 1] - (r.v0 + 0.5 * r.length))  # (k, 3)
-            self.row_depth[m] = d.mean(axis=1)
-            self.vertex_depth[self.F[m].ravel()] = d.ravel()
+        for fam, pieces in enumerate(KEY_ROW_PIECES.values()):
+            for part in pieces:
+                r = layout.rects[part]
+                m = np.isin(gname, (part, part + "/band"))  # not the skirt
+                d = np.abs(self.uv[m, :, 1] - (r.v0 + 0.5 * r.length))  # (k, 3)
+                self.row_depth[m] = d.mean(axis=1)
+                self.row_family[m] = fam
+                self.vertex_depth[self.F[m].ravel()] = d.ravel()
+                self.vertex_family[self.F[m].ravel()] = fam
         self.key_depth = key_row_depths(self.template_dims)
 
     def _init_hems(self) -> None:
@@ -658,7 +682,7 @@ class Corresponder:
         ``centre_back_hidden`` cm under the fold, which keeps the template's
         length sized by 着丈. Of the rest, the part from the 身八つ口's bottom
         level to the collar (袖付 + 身八つ口 - 繰越 long) is sized by those
-        dimensions, between the :data:`KEY_ROWS` (:attr:`CorrespondSettings.key_rows`),
+        dimensions, between the key rows (:attr:`CorrespondSettings.key_rows`),
         and the part below it takes the remainder. Each vertex keeps
         its template arc length within its part; the targets are put on the
         current line (continued along its top tangent where it must grow),
@@ -682,7 +706,7 @@ class Corresponder:
         if knots is None:
             sized = a * top / top_t
         else:  # depth below the shoulder fold, template -> scan, less the 繰越
-            sized = np.interp(td["kurikoshi"] + a, *knots) - dims["kurikoshi"]
+            sized = np.interp(td["kurikoshi"] + a, *knots[0]) - dims["kurikoshi"]
         want_from_top = np.where(a <= top_t, sized, top + (a - top_t) * (total - top) / far)
         want = total - want_from_top
         P = X[self.cb_upper]
@@ -748,56 +772,69 @@ class Corresponder:
         return out
 
     def _key_row_knots(self, dims: dict | None):
-        """(template, scan) depths (cm, increasing) of the shoulder fold and the
-        :data:`KEY_ROWS`, or None when they are not used: no ``dims``, no
+        """Per piece family of :data:`KEY_ROW_PIECES`, (template, scan)
+        depths (cm, increasing) of the fold and the key rows
+        (:func:`key_row_depths`); None when they are not used: no ``dims``, no
         template dimensions or UV, :attr:`CorrespondSettings.key_rows` off, or
         rows of ``dims`` not in the template's order."""
         if dims is None or self.uv is None or self.template_dims is None or not self.s.key_rows:
             return None
         want = key_row_depths(dims)
-        rows = sorted(self.key_depth, key=self.key_depth.get)
-        t = np.array([0.0] + [self.key_depth[r] for r in rows])
-        b = np.array([0.0] + [want[r] for r in rows])
-        if np.any(np.diff(b) <= 0.0):
-            log.warning("correspond: these dimensions' key rows are not in the template's order; not used")
-            return None
-        return t, b
+        out = []
+        for fam in KEY_ROW_PIECES:
+            tk, wk = self.key_depth[fam], want[fam]
+            rows = sorted(tk, key=tk.get)
+            t = np.array([0.0] + [tk[r] for r in rows])
+            b = np.array([0.0] + [wk[r] for r in rows])
+            if np.any(np.diff(b) <= 0.0):
+                log.warning(
+                    "correspond: these dimensions' key rows are not in the template's order; not used"
+                )
+                return None
+            out.append((t, b))
+        return out
 
     def key_row_stretch(self, dims: dict | None) -> tuple[np.ndarray, np.ndarray]:
-        """The stretch along the bolt that the :data:`KEY_ROWS` of ``dims`` (cm)
-        give the upper body: each row interval between two key rows takes the
-        length the tailoring gives it, the rows inside it share it evenly.
+        """The stretch along the bolt that the key rows of ``dims`` (cm,
+        :func:`key_row_depths`) give the upper body and the sleeves: each row
+        interval between two key rows takes the length the tailoring gives it,
+        the rows inside it share it evenly.
 
         Returns
         -------
         faces : (m,) float
-            Factor on each face's stretch along the bolt, 1 off the upper
-            body, below the lowest key row and without ``dims``; normalised to
-            an area-weighted mean of 1 over each stretch group, whose own
-            stretch stays measured on the fit.
+            Factor on each face's stretch along the bolt, 1 off those pieces,
+            below the lowest key row and without ``dims``; normalised to an
+            area-weighted mean of 1 over each stretch group, whose own stretch
+            stays as it was (measured on the fit, or sized).
         hems : (k,) float
             Factor on each hem edge's length (:meth:`_init_hems`): the
-            身八つ口's body side shares its length out so too.
+            身八つ口's body side and the sleeve's openings share their lengths
+            out so too.
         """
         faces = np.ones(len(self.F))
         hems = np.ones(len(self.hem_len))
         knots = self._key_row_knots(dims)
         if knots is None:
             return faces, hems
-        t, b = knots
-        slope = np.diff(b) / np.diff(t)
 
-        def at(depth):
-            j = np.searchsorted(t, depth, side="right") - 1
-            ok = np.isfinite(depth) & (depth < t[-1])
-            return np.where(ok, slope[np.clip(j, 0, len(slope) - 1)], 1.0)
+        def at(depth, family):
+            out = np.ones(len(depth))
+            for fam, (t, b) in enumerate(knots):
+                slope = np.diff(b) / np.diff(t)
+                j = np.clip(np.searchsorted(t, depth, side="right") - 1, 0, len(slope) - 1)
+                ok = (family == fam) & np.isfinite(depth) & (depth < t[-1])
+                out[ok] = slope[j[ok]]
+            return out
 
-        faces = at(self.row_depth)
+        faces = at(self.row_depth, self.row_family)
         ng = len(self.group_area)
         faces /= (np.bincount(self.group, self.area * faces, ng) / self.group_area)[self.group]
         i, j = self.hem_ij
-        di, dj = self.vertex_depth[i], self.vertex_depth[j]
-        hems = np.where(np.isfinite(di) & np.isfinite(dj), at(0.5 * (di + dj)), 1.0)
+        fi, fj = self.vertex_family[i], self.vertex_family[j]
+        # an edge off the armhole seam is its own piece's (the seam is the sleeve's)
+        fam = np.where((fi >= 0) & (fj >= 0), np.minimum(fi, fj), -1)
+        hems = at(0.5 * (self.vertex_depth[i] + self.vertex_depth[j]), fam)
         return faces, hems
 
     def _part_rest(self, X: np.ndarray, sized: np.ndarray | None = None, rows: np.ndarray | None = None):

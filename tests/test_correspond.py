@@ -133,14 +133,15 @@ def test_template_openings_are_the_garment_openings():
         ("S_7AR", 2.0, 5.4, 1.0, 4.5),
         ("M_long_arm", 3.0, 7.3, 3.2, 7.5),
         ("tall_9AT", 3.4, 7.8, 2.5, 8.5),
-        ("petite_7AP", 3.2, 8.0, 1.0, 4.0),
+        ("petite_7AP", 2.4, 5.5, 1.0, 4.0),
     ],
 )
 def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm, centre_back_mm):
     # measured (benchmarks/correspond_report.py): L_11AR 1.62 / 2.97 mm, S_7AR 1.72 / 4.69 mm,
-    # M_long_arm 2.71 / 6.75 mm, tall_9AT 3.14 / 7.24, petite_7AP 3.00 / 7.56 (centre back 3.0,
-    # sleeves 0.0); without the upper body's key rows petite_7AP 3.32 / 9.56 (its back 9 mm low
-    # at the 身八つ口), the others the same within 0.01; without the centre back's length 1.67 /
+    # M_long_arm 2.71 / 6.75 mm, tall_9AT 3.14 / 7.24, petite_7AP 2.21 / 5.03 (centre back 3.2,
+    # sleeves 0.1); without the key rows petite_7AP 3.32 / 9.56 (its back 9 mm low at the
+    # 身八つ口), with the upper body's alone 2.99 / 7.50, the others the same within 0.01;
+    # without the centre back's length 1.67 /
     # 3.00, 1.78 / 4.89, 2.74 / 7.13 and 3.44 / 9.67 (the centre back above the fold, mean error
     # 1.1, 3.6, 6.3 and 7.1 mm, was 1.4, 4.0, 8.7 and 11.7); without the sleeves' top fold (and
     # the centre back) 1.66 / 3.00, 1.87 / 4.98 and 3.32 / 7.52 (M_long_arm's sleeves 4.8 mm
@@ -340,12 +341,12 @@ def test_sized_stretch_is_the_true_pieces_stretch():
 
 
 def test_key_row_stretch_is_the_true_rows_stretch():
-    """The upper body's stretch along the bolt that the key rows give, against
-    the generator's true UVs of each scanned size: exact between two key rows;
-    across the 身八つ口's bottom -> 剣先 interval, where the generator puts one
-    more row (the fronts' crossing, a matter of drape) that the sizing does not
-    give, exact in sum."""
-    from kimono_pipeline.correspond import KEY_ROWS, key_row_depths
+    """The stretch along the bolt that the key rows give the upper body and the
+    sleeves, against the generator's true UVs of each scanned size: exact
+    between two key rows; across the 身八つ口's bottom -> 剣先 interval of the
+    body, where the generator puts one more row (the fronts' crossing, a
+    matter of drape) that the sizing does not give, exact in sum."""
+    from kimono_pipeline.correspond import KEY_ROW_PIECES, key_row_depths
     from kimono_pipeline.sizing import body_dimensions
 
     with np.load(TEMPLATE / "template.npz") as t:
@@ -353,43 +354,57 @@ def test_key_row_stretch_is_the_true_rows_stretch():
         names = [str(p) for p in t["part_names"]]
         tdims = json.loads(str(t["dims_json"]))
     co = Corresponder(TV, TF, fp, names, uv, template_dims=tdims)
-    upper = np.isfinite(co.row_depth)
-    assert upper.sum() > 2000 and co.row_depth[upper].max() > co.key_depth["miyatsuguchi_bottom"]
+    body, sleeve = (co.row_family == k for k in range(2))
+    assert list(KEY_ROW_PIECES) == ["migoro", "sode"]
+    assert np.isin(fp[sleeve], [names.index("sode_L"), names.index("sode_R")]).all() and sleeve.sum() > 3000
+    assert body.sum() > 3000 and co.row_depth[body].max() > co.key_depth["migoro"]["miyatsuguchi_bottom"]
+    assert co.vertex_depth[co.vertex_family == 1].max() == pytest.approx(tdims["sodetake"], abs=1e-3)
     faces, hems = co.key_row_stretch(tdims)
     assert np.all(faces == 1.0) and np.all(hems == 1.0)
     assert np.all(co.key_row_stretch(None)[0] == 1.0)
-    lo, hi = co.key_depth["kensaki"], co.key_depth["miyatsuguchi_bottom"]
-    crossing = upper & (co.row_depth > lo) & (co.row_depth < hi)
+    lo, hi = (co.key_depth["migoro"][k] for k in ("kensaki", "miyatsuguchi_bottom"))
+    crossing = body & (co.row_depth > lo) & (co.row_depth < hi)
     d0 = np.ptp(uv[:, :, 1], axis=1)
-    body_side = np.isfinite(co.vertex_depth[co.hem_ij[0]]) & np.isfinite(co.vertex_depth[co.hem_ij[1]])
-    assert body_side.sum() >= 20  # the 身八つ口's body side, front and back, left and right
+    i, j = co.hem_ij
+    body_side = (co.vertex_family[i] == 0) | (co.vertex_family[j] == 0)  # the 身八つ口's
+    sleeve_side = (co.vertex_family[i] == 1) & (co.vertex_family[j] == 1)  # cuffs and 振り
+    assert body_side.sum() >= 20 and sleeve_side.sum() >= 100
+    # a face of each hem edge and the corners of its two vertices there
+    ef, ec = np.zeros(len(i), int), np.zeros((len(i), 2), int)
+    for k, (a, b) in enumerate(zip(i, j, strict=True)):
+        f = np.flatnonzero((TF == a).any(1) & (TF == b).any(1))[0]
+        ef[k], ec[k] = f, (np.flatnonzero(TF[f] == a)[0], np.flatnonzero(TF[f] == b)[0])
     rows = {r["id"]: r for r in load_manifest(RAW / "manifest.tsv")}
     changed = 0
     for sid in rows:
         dims = body_dimensions(rows[sid])
-        t, b = co._key_row_knots(dims)
-        slope = np.diff(b) / np.diff(t)
-        f = np.where(
-            upper & (co.row_depth < t[-1]),
-            slope[np.clip(np.searchsorted(t, co.row_depth, side="right") - 1, 0, len(slope) - 1)],
-            1.0,
-        )
+        f = np.ones(len(TF))
+        for fam, (t, b) in enumerate(co._key_row_knots(dims)):
+            slope = np.diff(b) / np.diff(t)
+            m = (co.row_family == fam) & (co.row_depth < t[-1])
+            f[m] = slope[np.clip(np.searchsorted(t, co.row_depth[m], side="right") - 1, 0, len(slope) - 1)]
         true_uv = np.load(RAW / sid / "truth" / "uv_corners.npy")
         ratio = np.ptp(true_uv[:, :, 1], axis=1) / np.maximum(d0, 1e-9)
-        rows_ok = upper & ~crossing & (co.row_depth < hi) & (d0 > 0.1)  # faces spanning two rows
+        rows_ok = (sleeve | (body & ~crossing & (co.row_depth < hi))) & (d0 > 0.1)  # faces across two rows
         assert np.abs(f[rows_ok] - ratio[rows_ok]).max() < 2e-4, sid  # the truth is float32
         m = crossing & (d0 > 0.1)
         # measured within 0.07 %: the rows across it differ a little in area
         assert (co.area[m] * f[m]).sum() == pytest.approx((co.area[m] * ratio[m]).sum(), rel=0.002), sid
         want = key_row_depths(dims)
-        assert set(want) == set(KEY_ROWS)
-        # the 身八つ口's body side keeps its length (the same 身八つ口 in every size)
+        assert set(want) == set(KEY_ROW_PIECES)
+        # the hem edges along the bolt: as long as the true UVs say; the 身八つ口's
+        # body side keeps its length (the same 身八つ口 in every size)
         faces, hems = co.key_row_stretch(dims)
+        dv0, dv1 = (np.abs(U[ef, ec[:, 0], 1] - U[ef, ec[:, 1], 1]) for U in (uv, true_uv))
+        mid = 0.5 * (co.vertex_depth[i] + co.vertex_depth[j])
+        along = (dv0 > 0.1) & ~(body_side & (mid > lo) & (mid < hi))  # not across the crossing
+        assert along.sum() > 150
+        assert np.abs(hems[along] - dv1[along] / dv0[along]).max() < 2e-4, sid
         L = co.hem_len[body_side]
-        assert (L * hems[body_side]).sum() == pytest.approx(L.sum(), rel=1e-9)
-        moved = any(want[r] != co.key_depth[r] for r in ("armhole_bottom", "kensaki"))
+        assert (L * hems[body_side]).sum() == pytest.approx(L.sum(), rel=1e-9), sid
+        moved = any(want["migoro"][r] != co.key_depth["migoro"][r] for r in ("armhole_bottom", "kensaki"))
         assert np.allclose(hems[body_side], 1.0) != moved, sid
         changed += moved
-        g = co.group[upper][0]
-        assert np.average(faces[co.group == g], weights=co.area[co.group == g]) == pytest.approx(1.0)
+        for g in np.unique(co.group[co.row_family >= 0]):
+            assert np.average(faces[co.group == g], weights=co.area[co.group == g]) == pytest.approx(1.0)
     assert changed >= 1  # petite_7AP: 袖付 19.7 cm, 衽下がり 20.83 (the template's 20.83, 22.73)
