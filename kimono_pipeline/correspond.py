@@ -1115,7 +1115,7 @@ class Corresponder:
                 self.group_name[g]: [None if np.isnan(r) else float(r) for r in sized[g]]
                 for g in np.flatnonzero(~np.isnan(sized).all(axis=1))
             },
-            # cm below the shoulder fold; None: not used
+            # cm below each piece's fold, per piece family; None: not used
             "key_rows_cm": None if self._key_row_knots(dims) is None else key_row_depths(dims),
             "landmarks": int(len(lm_idx)),
             "surface_distance_cm": _stats(dist),
