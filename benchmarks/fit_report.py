@@ -71,10 +71,19 @@ def piece_errors(e: np.ndarray, template: dict) -> dict:
     return {names[i]: float(e[np.unique(F[fp == i])].mean()) for i in np.unique(fp)}
 
 
-def loo_library(rows, V, base_scan, drop, template, parts, sets) -> dict:
-    """The library rebuilt without scan ``drop``: what build_library makes of the other scans."""
+def loo_library(rows, V, base_scan, drop, template, parts, sets, sizing=None) -> dict:
+    """The library rebuilt without scan ``drop``: what build_library makes of the other scans
+    (with ``sizing``, each moved to the template's rows by its body's key rows, as the workflow does)."""
     others = [q for q in rows if q["id"] not in (drop, base_scan)]
-    sub = library.build_library(V[base_scan], [(q["id"], V[q["id"]]) for q in others], template, parts, sets)
+    dims = None
+    if sizing is not None:
+        from kimono_pipeline.sizing import body_dimensions
+
+        dims = {q["id"]: body_dimensions(q, **sizing) for q in rows}
+        dims["base"] = dims[base_scan]
+    sub = library.build_library(
+        V[base_scan], [(q["id"], V[q["id"]]) for q in others], template, parts, sets, dims=dims
+    )
     by_id = {q["id"]: q for q in rows}
     sub["body_fields"] = np.array(library.BODY_FIELDS)
     order = [base_scan] + [q["id"] for q in others]
@@ -192,7 +201,7 @@ def main() -> None:
     for r in rows:
         if r["id"] == cfg["base_scan"]:
             continue
-        sub = loo_library(rows, V, cfg["base_scan"], r["id"], t, parts, sets)
+        sub = loo_library(rows, V, cfg["base_scan"], r["id"], t, parts, sets, sizing)
         body = {k: r[k] for k in library.BODY_FIELDS}
         truth = np.load(raw / r["id"] / "truth/correspondence.npy")
         table[f"LOO {r['id']}"] = shape_rows(sub, pm, settings, sizing, body, truth)

@@ -103,7 +103,7 @@ def main() -> None:
     for r in scans:
         if r["id"] == cfg["base_scan"]:
             continue
-        sub = loo_library(scans, V, cfg["base_scan"], r["id"], t, parts, sets)
+        sub = loo_library(scans, V, cfg["base_scan"], r["id"], t, parts, sets, sizing)
         truth = json.loads((raw / r["id"] / "truth/dimensions.json").read_text())
         body = {k: r[k] for k in library.BODY_FIELDS}
         uv_true = np.load(raw / r["id"] / "truth/uv_corners.npy")

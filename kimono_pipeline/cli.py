@@ -431,6 +431,7 @@ def _library_stages(a) -> int:
 
     from . import edge_sets, library, parts
     from .manifest import load_config, load_manifest
+    from .sizing import sizing_options
 
     cfg = load_config(a.config)
     if a.cmd == "build-library":  # every input first: no stage output is written for a run that cannot end
@@ -461,7 +462,7 @@ def _library_stages(a) -> int:
                 )  # fmt: skip
             fig = library.run(
                 rows, cfg["base_scan"], plys, measures, cfg["template"], out / "parts.npz",
-                out / "edge_sets.npz", out,
+                out / "edge_sets.npz", out, sizing=sizing_options(cfg["sizing"]),
             )  # fmt: skip
             result = {"base": fig["base"], "targets": fig["targets"], "out": str(Path(a.out) / "library.npz")}
     print(json.dumps(result))

@@ -57,6 +57,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from .measure import vertex_components
+from .rows import key_row_depths, key_row_knots, template_rows
 
 log = logging.getLogger(__name__)
 
@@ -94,48 +95,6 @@ SIZED_STRETCH = (
     ("tomoeri", None, ("erihaba",), ()),
     ("migoro", "", ("katahaba",), ()),
 )
-
-#: The pieces whose rows :func:`key_row_depths` places, by the family name it
-#: uses: the body panels (their upper body; the skirt has no such rows) and the
-#: sleeves. Each runs along the bolt over a fold in the middle of its piece.
-KEY_ROW_PIECES = {"migoro": ("migoro_L", "migoro_R"), "sode": ("sode_L", "sode_R")}
-
-
-def key_row_depths(dims: dict) -> dict:
-    """Depth (cm along the bolt) of the rows the tailoring places, per piece
-    family of :data:`KEY_ROW_PIECES`, for tailoring dimensions ``dims`` (cm).
-
-    Below the body panel's shoulder fold: the back neckline (繰越), the collar
-    band's lower edge (+ 衿幅 / 2, the collar worn folded), the armhole's bottom
-    (袖付), the 剣先 (衽下がり) and the 身八つ口's bottom (袖付 + 身八つ口).
-    Below the sleeve's top fold: the same rows down to the armhole's bottom
-    (the sleeve is sewn on along them), the cuff opening's bottom (袖口), where
-    the rounded corner starts (袖丈 - 袖の丸み) and the bottom fold (袖丈)
-    (kimono_tailoring.md).
-    """
-    need = ("kurikoshi", "erihaba", "sodetsuke", "okumisagari", "miyatsuguchi", "sodeguchi", "sodetake")
-    for k in (*need, "sode_marumi"):
-        if k not in dims:
-            raise CorrespondError(f"dims: no {k!r} (cm) for the key rows of the body and the sleeves")
-    d = dims
-    top = {
-        "neckline": d["kurikoshi"],
-        "collar_band": d["kurikoshi"] + 0.5 * d["erihaba"],
-        "armhole_bottom": d["sodetsuke"],
-    }
-    return {
-        "migoro": {
-            **top,
-            "kensaki": d["okumisagari"],
-            "miyatsuguchi_bottom": d["sodetsuke"] + d["miyatsuguchi"],
-        },
-        "sode": {
-            **top,
-            "cuff_bottom": d["sodeguchi"],
-            "corner_top": d["sodetake"] - d["sode_marumi"],
-            "bottom_fold": d["sodetake"],
-        },
-    }
 
 
 class CorrespondError(ValueError):
@@ -550,35 +509,25 @@ class Corresponder:
         ]
         self.area = 0.5 * np.linalg.norm(_face_normals(self.V, F), axis=1)
         self.group_area = np.bincount(self.group, self.area)
-        self._init_key_rows()
+        self._init_key_rows(face_part, names)
 
-    def _init_key_rows(self) -> None:
+    def _init_key_rows(self, face_part, part_names) -> None:
         """Depth below the fold (cm along the bolt) and piece family (index
-        into :data:`KEY_ROW_PIECES`, -1: none) of the faces (``row_depth``,
-        ``row_family``, (m,)) and vertices (``vertex_depth``,
-        ``vertex_family``, (n,)) of the upper body and the sleeves. A vertex on
-        both (the armhole seam, where both families' rows agree) is the
-        sleeve's."""
-        from .bolt import cutting_layout  # noqa: PLC0415
-
+        into :data:`~kimono_pipeline.rows.KEY_ROW_PIECES`, -1: none) of the
+        faces (``row_depth``, ``row_family``, (m,)) and vertices
+        (``vertex_depth``, ``vertex_family``, (n,)) of the upper body and the
+        sleeves (:func:`~kimono_pipeline.rows.template_rows`)."""
         self.row_depth = np.full(len(self.F), np.nan)
         self.vertex_depth = np.full(len(self.V), np.nan)
         self.row_family = np.full(len(self.F), -1)
         self.vertex_family = np.full(len(self.V), -1)
         if self.template_dims is None:
             return
-        layout = cutting_layout(self.template_dims)
-        gname = np.asarray(self.group_name)[self.group]
-        for fam, pieces in enumerate(KEY_ROW_PIECES.values()):
-            for part in pieces:
-                r = layout.rects[part]
-                m = np.isin(gname, (part, part + "/band"))  # not the skirt
-                d = np.abs(self.uv[m, :, 1] - (r.v0 + 0.5 * r.length))  # (k, 3)
-                self.row_depth[m] = d.mean(axis=1)
-                self.row_family[m] = fam
-                self.vertex_depth[self.F[m].ravel()] = d.ravel()
-                self.vertex_family[self.F[m].ravel()] = fam
-        self.key_depth = key_row_depths(self.template_dims)
+        skirt = np.char.endswith(np.asarray(self.group_name)[self.group], "/skirt")
+        r = template_rows(self.F, self.uv, face_part, part_names, self.template_dims, skirt)
+        self.row_depth, self.row_family = r["face_depth"], r["face_family"]
+        self.vertex_depth, self.vertex_family = r["vertex_depth"], r["vertex_family"]
+        self.key_depth = r["key_depth"]
 
     def _init_hems(self) -> None:
         """The edges along :attr:`CorrespondSettings.hem_openings`: ``Dh``
@@ -779,20 +728,7 @@ class Corresponder:
         rows of ``dims`` not in the template's order."""
         if dims is None or self.uv is None or self.template_dims is None or not self.s.key_rows:
             return None
-        want = key_row_depths(dims)
-        out = []
-        for fam in KEY_ROW_PIECES:
-            tk, wk = self.key_depth[fam], want[fam]
-            rows = sorted(tk, key=tk.get)
-            t = np.array([0.0] + [tk[r] for r in rows])
-            b = np.array([0.0] + [wk[r] for r in rows])
-            if np.any(np.diff(b) <= 0.0):
-                log.warning(
-                    "correspond: these dimensions' key rows are not in the template's order; not used"
-                )
-                return None
-            out.append((t, b))
-        return out
+        return key_row_knots(self.key_depth, key_row_depths(dims))
 
     def key_row_stretch(self, dims: dict | None) -> tuple[np.ndarray, np.ndarray]:
         """The stretch along the bolt that the key rows of ``dims`` (cm,

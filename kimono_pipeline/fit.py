@@ -186,12 +186,14 @@ class Fitter:
         # some lines come out short in every scan alike). The weights are fitted in
         # that measure; the final correction then meets the true dimensions.
         fields = [str(f) for f in lib["body_fields"]]
-        sized = np.array(
-            [
-                [self.tailoring(dict(zip(fields, row, strict=True)))[d] for d in self.dim_names]
-                for row in np.asarray(lib["body_measurements"], dtype=np.float64)
-            ]
-        )
+        self._init_rows()
+        tailored = [
+            self.tailoring(dict(zip(fields, row, strict=True)))
+            for row in np.asarray(lib["body_measurements"], dtype=np.float64)
+        ]
+        # the library's shapes lie in the template's rows: so do their sizes' lines
+        sized = np.array([[d[k] for k in self.dim_names] for d in tailored])
+        sized *= np.array([self._row_ratio(self._row_shift(d)) for d in tailored])
         self.measure_bias = (np.asarray(lib["dimensions"]) / sized).mean(axis=0)  # (d,)
         self._init_correction(E)
 
@@ -207,6 +209,50 @@ class Fitter:
             X = np.column_stack([np.ones(len(P)), (P[:, use] - mu) / sd])
             H = np.linalg.solve(X.T @ X + s.ridge * np.diag([0.0] + [1.0] * len(use)), X.T)  # (c, T + 1)
             self._prior.append((use, mu, sd, H))
+
+    def _init_rows(self) -> None:
+        """The template's rows (:func:`kimono_pipeline.rows.template_rows`), when
+        the library says which template it was built on (``template_dims_json``):
+        its shapes lie in the template's rows, and a body whose key rows lie
+        elsewhere gets its rows moved there after the blend."""
+        self.rows = None
+        if "template_dims_json" not in self.library:
+            return
+        import json  # noqa: PLC0415
+
+        from .rows import depth_derivative, skirt_faces, template_rows  # noqa: PLC0415
+
+        lib = self.library
+        tdims = json.loads(str(lib["template_dims_json"]))
+        skirt = skirt_faces(self.base, self.F)
+        self.rows = template_rows(self.F, lib["uv_corners"], lib["piece"], lib["piece_names"], tdims, skirt)
+        self.row_D = depth_derivative(self.F, lib["uv_corners"], self.rows)
+        self._row_edges = {d: lib[f"edges__{d}"] for d in self.dim_names}
+
+    def _row_shift(self, target: dict) -> np.ndarray | None:
+        """(n,) cm: each vertex's move along its depth from the template's rows to
+        those of tailoring dimensions ``target``; None when there is none."""
+        if self.rows is None:
+            return None
+        from .rows import SHIFT_TOL, key_row_depths, key_row_knots, row_shift  # noqa: PLC0415
+
+        knots = key_row_knots(self.rows["key_depth"], key_row_depths(target))
+        shift = None if knots is None else row_shift(self.rows, knots, to_template=False)
+        return shift if shift is not None and np.abs(shift).max() >= SHIFT_TOL else None
+
+    def _to_rows(self, X: np.ndarray, shift: np.ndarray | None) -> np.ndarray:
+        return X if shift is None else X + shift[:, None] * (self.row_D @ X)
+
+    def _row_ratio(self, shift: np.ndarray | None) -> np.ndarray:
+        """(d,) each dimension's line measured in the template's rows over the
+        same line in the rows of ``shift``, on the base shape."""
+        if shift is None:
+            return np.ones(len(self.dim_names))
+        from .measure import dimensions  # noqa: PLC0415
+
+        a = dimensions(self.base, self._row_edges)
+        b = dimensions(self._to_rows(self.base, shift), self._row_edges)
+        return np.array([a[d] / b[d] for d in self.dim_names])
 
     def tailoring(self, body: dict) -> dict:
         """Tailoring dimensions (cm) of ``body`` with this fitter's sizing options."""
@@ -360,8 +406,11 @@ class Fitter:
         p = np.array([float(body[f]) for f in self.body_fields])
         flagged = self.check_body(p)
         t = np.array([float(target[d]) for d in self.dim_names])
-        W, W0, iters = self.fit_weights(p, t * self.measure_bias)
-        V = self.shape(W)
+        # the blend is in the template's rows: the weights meet the lines there,
+        # then the rows go where this body's key rows are
+        shift = self._row_shift(target)
+        W, W0, iters = self.fit_weights(p, t * self._row_ratio(shift) * self.measure_bias)
+        V = self._to_rows(self.shape(W), shift)
         if self.settings.dimension_correction:
             V = self.correct(V, t)
         from .measure import dimensions  # noqa: PLC0415

@@ -17,6 +17,7 @@ All lengths in cm (the glb is in metres, glTF's unit).
 from __future__ import annotations
 
 import hashlib
+import json
 from pathlib import Path
 
 import numpy as np
@@ -162,7 +163,9 @@ def to_garment_frame(X: np.ndarray, template: dict, anchors=None) -> tuple[np.nd
     return X + shift, shift
 
 
-def build_library(base: np.ndarray, targets: list, template: dict, parts: dict, edge_sets: dict) -> dict:
+def build_library(
+    base: np.ndarray, targets: list, template: dict, parts: dict, edge_sets: dict, *, dims: dict | None = None
+) -> dict:
     """The library's arrays.
 
     Parameters
@@ -178,11 +181,31 @@ def build_library(base: np.ndarray, targets: list, template: dict, parts: dict, 
         ``face_part`` (m,) int, ``part_names``, ``seams`` {(a, b): (k,) int}.
     edge_sets : dict
         :func:`kimono_pipeline.edge_sets.load_edge_sets`.
+    dims : dict, optional
+        Scan name (``"base"`` for the base) -> the tailoring dimensions (cm)
+        of the body it was tailored for. Each shape is first moved to the
+        template's rows (:func:`kimono_pipeline.rows.to_template_rows`): its
+        correspondence put the rows of the upper body and the sleeves where
+        its own key rows are, and shapes of sizes whose key rows differ (袖付
+        and 衽下がり step at 150 cm, 繰越 at a bust of 90) then blend row by row.
 
     Returns
     -------
     dict of arrays, the members of library.npz (see :func:`run`).
     """
+    shift = np.zeros(1 + len(targets))
+    if dims is not None:
+        from .rows import depth_derivative, skirt_faces, template_rows, to_template_rows  # noqa: PLC0415
+
+        F, uv = template["F"], template["uv_corners"]
+        skirt = skirt_faces(template["V"], F)
+        rows = template_rows(F, uv, template["face_part"], template["part_names"], template["dims"], skirt)
+        D = depth_derivative(F, uv, rows)
+        moved_rows = [to_template_rows(V, rows, D, dims[n]) for n, V in [("base", base), *targets]]
+        before = [base] + [V for _, V in targets]
+        shift = [np.linalg.norm(a - b, axis=1).max() for a, b in zip(moved_rows, before, strict=True)]
+        shift = np.array(shift)
+        base, targets = moved_rows[0], [(n, V) for (n, _), V in zip(targets, moved_rows[1:], strict=True)]
     anchors = garment_frame_anchors(template)
     base, base_shift = to_garment_frame(base, template, anchors)
     moved = [(n, *to_garment_frame(V, template, anchors)) for n, V in targets]
@@ -207,7 +230,11 @@ def build_library(base: np.ndarray, targets: list, template: dict, parts: dict, 
         "dimensions": table,
         # cm, base first: how far each corresponded scan was moved into the garment frame
         "frame_shift": np.stack([base_shift] + [d for _, _, d in moved]),
+        # cm, base first: the largest vertex move to the template's rows
+        "row_shift_max": shift,
     }
+    if dims is not None:  # the template whose rows they are: the fit moves a body's rows from them
+        arrays["template_dims_json"] = np.array(json.dumps(template["dims"], sort_keys=True))
     for (a, b), idx in parts["seams"].items():
         arrays[f"seam__{parts['part_names'][a]}__{parts['part_names'][b]}"] = idx
     arrays.update({f"edges__{k}": e for k, e in edge_sets["edges"].items()})
@@ -237,7 +264,16 @@ def dimensions_csv(shape_names, roles, bodies: np.ndarray, dim_names, table: np.
 
 
 def run(
-    scans: list, base_scan: str, plys: dict, measures: dict, template_dir, parts_npz, edge_sets_npz, out_dir
+    scans: list,
+    base_scan: str,
+    plys: dict,
+    measures: dict,
+    template_dir,
+    parts_npz,
+    edge_sets_npz,
+    out_dir,
+    *,
+    sizing: dict | None = None,
 ):
     """Stage ``build_library``.
 
@@ -251,6 +287,10 @@ def run(
         Scan id -> corresponded PLY, and -> its measure_scan JSON.
     out_dir : path
         Gets library.npz, library.glb, dimensions.csv and library.json.
+    sizing : dict, optional
+        :func:`kimono_pipeline.sizing.sizing_options`: with it, every scan is
+        moved to the template's rows by its body's key rows
+        (:func:`build_library` ``dims``).
 
     Everything is built in memory first and written file by file atomically, so
     a failure leaves no new file half-written.
@@ -277,9 +317,15 @@ def run(
             )
     base = load_corresponded(plys[base_scan], t["F"], scan=base_scan)
     targets = [(sid, load_corresponded(plys[sid], t["F"], scan=sid)) for sid in ids if sid != base_scan]
-    arrays = build_library(base, targets, t, parts, sets)
-    order = [base_scan] + [sid for sid, _ in targets]
     rows = {r["id"]: r for r in scans}
+    dims = None
+    if sizing is not None:
+        from .sizing import body_dimensions  # noqa: PLC0415
+
+        dims = {sid: body_dimensions(rows[sid], **sizing) for sid in ids}
+        dims["base"] = dims[base_scan]
+    arrays = build_library(base, targets, t, parts, sets, dims=dims)
+    order = [base_scan] + [sid for sid, _ in targets]
     bodies = np.array([[rows[s][k] for k in BODY_FIELDS] for s in order], dtype=np.float64)
     arrays["shape_names"] = np.array(order)
     arrays["body_fields"] = np.array(BODY_FIELDS)
@@ -317,6 +363,7 @@ def run(
             for s, row in zip(order, arrays["dimensions"], strict=True)
         },
         "frame_shift_cm": {s: sh.tolist() for s, sh in zip(order, arrays["frame_shift"], strict=True)},
+        "row_shift_cm_max": {s: float(v) for s, v in zip(order, arrays["row_shift_max"], strict=True)},
         "offset_cm_max": {
             s: float(np.linalg.norm(o, axis=1).max())
             for s, o in zip(arrays["target_names"].tolist(), arrays["target_offsets"], strict=True)

@@ -39,13 +39,11 @@ def seven_kimono(template_spec):
     return [kimono_for(b, template_spec) for b in SEVEN_BODIES]
 
 
-@pytest.fixture(scope="session")
-def truth_library(template_spec):
-    """A library of the virtual tailor's own garments for base + LIBRARY_IDS (perfect
-    correspondence), and the tailor's garment for FRESH: (library arrays, Kimono)."""
+def _truth_library(spec, rows: bool):
     from kimono_pipeline import edge_sets as es
     from kimono_pipeline import library, parts
     from kimono_pipeline.io import load_template
+    from kimono_pipeline.sizing import body_dimensions
     from kimono_pipeline.synth import BASE, TARGETS, kimono_for
 
     t = load_template(ROOT / "raw_scans" / "template")
@@ -54,17 +52,37 @@ def truth_library(template_spec):
     sets = es.build_edge_sets(
         t["V"], t["F"], definitions, fp, names, {p: CFG["parts"][p]["dimensions"] for p in names}
     )
-    spec = template_spec
     bodies = [BASE] + [b for b in TARGETS if b["id"] in LIBRARY_IDS]
     shapes = [kimono_for(b, spec).V for b in bodies]
+    dims = None
+    if rows:
+        dims = {b["id"]: body_dimensions(b) for b in bodies}
+        dims["base"] = dims[BASE["id"]]
     lib = library.build_library(
         shapes[0],
         [(b["id"], V) for b, V in zip(bodies[1:], shapes[1:], strict=True)],
         t,
         {"face_part": fp, "part_names": names, "seams": seams},
         sets,
+        dims=dims,
     )
     lib["body_fields"] = np.array(library.BODY_FIELDS)
     lib["body_measurements"] = np.array([[b[k] for k in library.BODY_FIELDS] for b in bodies])
     lib["shape_names"] = np.array([b["id"] for b in bodies])
-    return lib, kimono_for(FRESH, spec)
+    return lib
+
+
+@pytest.fixture(scope="session")
+def truth_library(template_spec):
+    """A library of the virtual tailor's own garments for base + LIBRARY_IDS (perfect
+    correspondence), and the tailor's garment for FRESH: (library arrays, Kimono)."""
+    from kimono_pipeline.synth import kimono_for
+
+    return _truth_library(template_spec, rows=False), kimono_for(FRESH, template_spec)
+
+
+@pytest.fixture(scope="session")
+def truth_library_rows(template_spec):
+    """The same library with every garment moved to the template's rows by its
+    body's key rows, as the workflow builds it (library arrays)."""
+    return _truth_library(template_spec, rows=True)

@@ -346,7 +346,7 @@ def test_key_row_stretch_is_the_true_rows_stretch():
     between two key rows; across the 身八つ口's bottom -> 剣先 interval of the
     body, where the generator puts one more row (the fronts' crossing, a
     matter of drape) that the sizing does not give, exact in sum."""
-    from kimono_pipeline.correspond import KEY_ROW_PIECES, key_row_depths
+    from kimono_pipeline.rows import KEY_ROW_PIECES, key_row_depths
     from kimono_pipeline.sizing import body_dimensions
 
     with np.load(TEMPLATE / "template.npz") as t:

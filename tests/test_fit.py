@@ -198,3 +198,28 @@ def test_verbose_gives_the_traceback(tmp_path):
     r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 2 and "Traceback (most recent call last)" in r.stderr
     assert r.stderr.strip().splitlines()[-1].startswith("kimono-pipeline fit: error: ")
+
+
+def test_a_body_under_150_cm_blends_in_the_template_s_rows(truth_library, truth_library_rows, template_spec):
+    """The sizing shortens 袖付 and 衽下がり under 150 cm (petite_7AP, one of the
+    library's garments, is so cut). Blended in the template's rows and moved to
+    the body's own key rows after, a 149 cm body's kimono is nearer the
+    generator's; one above 150 cm with a bust under 90 is not moved at all."""
+    from kimono_pipeline.synth import kimono_for
+
+    small = {"height": 149.0, "bust": 80.0, "waist": 61.0, "hip": 88.0, "yuki": 62.0}
+    truth = kimono_for(small, template_spec).V
+    settings = fm.settings_from_config(CFG["fit"])
+    plain = fm.Fitter(truth_library[0], PM, settings)
+    rows = fm.Fitter(truth_library_rows, PM, settings)
+    assert plain.rows is None and rows.rows is not None
+    assert np.abs(rows._row_shift(rows.tailoring(small))).max() == pytest.approx(1.894, abs=0.01)
+    assert rows._row_shift(rows.tailoring(FRESH)) is None
+    res_plain, _ = fm.fit_body(plain, small)
+    res_rows, target = fm.fit_body(rows, small)
+    # measured 2.13 -> 1.38 mm mean (the fresh body of 157 cm: 2.68 -> 2.57)
+    assert _kabsch_mm(res_rows["V"], truth)[0] < 1.5 < 2.0 < _kabsch_mm(res_plain["V"], truth)[0]
+    for d in rows.dim_names:
+        assert res_rows["dimensions"][d] == pytest.approx(target[d], rel=1e-6), d
+    z = truth_library_rows
+    assert z["row_shift_max"][0] == 0.0 and z["row_shift_max"].max() == pytest.approx(1.9, abs=0.1)

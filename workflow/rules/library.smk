@@ -85,5 +85,7 @@ rule build_library:
         scans=SCANS,
         base_scan=config["base_scan"],
         template_dir=config["template"],
+        # each scan's body: its key rows move it to the template's rows
+        sizing=SIZING,
     script:
         "../scripts/build_library.py"

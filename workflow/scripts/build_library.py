@@ -14,5 +14,6 @@ fig = run(
     snakemake.input.parts,
     snakemake.input.edge_sets,
     snakemake.output.npz.rsplit("/", 1)[0],
+    sizing=dict(snakemake.params.sizing),
 )
 logging.info("library: base %s, %d targets", fig["base"], len(fig["targets"]))
