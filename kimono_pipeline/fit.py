@@ -17,6 +17,11 @@ What we add, from the measured fit spike (research/fit_spike.md):
   the skirt linked to the body it hangs under), and all part weights are solved
   together on that blended mesh. Seams therefore coincide and the dimensions
   are met on the joined garment, not on loose parts.
+- **Rows.** The library's shapes are in the template's rows
+  (:func:`kimono_pipeline.rows.to_template_rows`); a body whose key rows lie
+  elsewhere (the sizing steps 袖付 and 衽下がり at 150 cm, 繰越 at a bust of
+  90) has its weights fitted to its lines as they measure in those rows, and
+  its blend moved to its own rows before the dimensions are corrected.
 - **Solver.** IRLS on the L1 terms, Gauss-Newton on the linearised lengths with
   the analytic Jacobian, projected onto the bounds; everything that does not
   depend on the body is precomputed once (:class:`Fitter`).
