@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+import yaml
 
 from kimono_pipeline.manifest import load_ply
 from tests.conftest import ROOT
@@ -125,9 +126,25 @@ def test_library_holds_every_scan_as_offsets_from_the_base(work):
     shift = z["frame_shift"]
     assert shift.shape == (len(ids), 3) and np.all(shift[:, 2] == 0) and np.abs(shift).max() < 1.0
     assert np.array_equal(F, z["F"]) and np.allclose(base + shift[0], z["base_V"], atol=1e-9)
+    # ... after it is moved to the template's rows by its body's key rows (kimono_pipeline.rows)
+    from kimono_pipeline.io import load_template
+    from kimono_pipeline.rows import depth_derivative, skirt_faces, template_rows, to_template_rows
+    from kimono_pipeline.sizing import body_dimensions, sizing_options
+
+    t = load_template(work / "raw_scans/template")
+    skirt = skirt_faces(t["V"], F)
+    tr = template_rows(t["F"], t["uv_corners"], t["face_part"], t["part_names"], t["dims"], skirt)
+    D = depth_derivative(t["F"], t["uv_corners"], tr)
+    sizing = sizing_options(yaml.safe_load((work / "config.yaml").read_text())["sizing"])
+    fields = list(z["body_fields"])
     for i, sid in enumerate(ids[1:]):
         _, X, _ = load_ply(work / f"results/correspond_scan/{sid}.ply")
+        dims = body_dimensions(dict(zip(fields, z["body_measurements"][i + 1], strict=True)), **sizing)
+        X = to_template_rows(X, tr, D, dims)
         assert np.allclose(z["base_V"] + z["target_offsets"][i], X + shift[i + 1], atol=1e-6), sid
+    # under 150 cm (袖付, 衽下がり) or with a bust of 90 (繰越) the key rows are not the template's
+    moved = {sid: v for sid, v in zip(ids, z["row_shift_max"], strict=True) if v > 0}
+    assert sorted(moved) == ["LL_15AR", "petite_7AP", "short_wide"] and 1.5 < moved["petite_7AP"] < 2.5
     assert z["body_measurements"].tolist() == [[float(x) for x in r[2:7]] for r in rows]
     hashes = dict(zip(z["input_names"], z["input_sha256"], strict=True))
     import hashlib
@@ -137,6 +154,8 @@ def test_library_holds_every_scan_as_offsets_from_the_base(work):
     # measured dimensions against the generator's truth (the library never reads it)
     names = list(z["dimension_names"])
     for i, sid in enumerate(z["shape_names"]):
+        if sid in moved:  # its lines measure in the template's rows, not the true garment's
+            continue
         truth = json.loads((work / f"raw_scans/{sid}/truth/dimensions.json").read_text())
         rel = np.array([z["dimensions"][i, j] / truth[d] - 1 for j, d in enumerate(names)])
         assert np.abs(rel).mean() <= DIMENSION_MEAN_BOUND, (sid, rel)
