@@ -100,8 +100,6 @@ def run_measure(
     scan: str, row: dict, corresponded_ply, correspond_json, template_dir, edge_sets_npz, out_json, *, accept
 ):
     """Stage ``measure_scan``: one corresponded scan -> its dimensions JSON (cm)."""
-    import json  # noqa: PLC0415
-
     from .edge_sets import load_edge_sets  # noqa: PLC0415
     from .io import load_template, round_floats, write_json  # noqa: PLC0415
 
@@ -295,8 +293,6 @@ def run(
     Everything is built in memory first and written file by file atomically, so
     a failure leaves no new file half-written.
     """
-    import json  # noqa: PLC0415
-
     from .edge_sets import load_edge_sets  # noqa: PLC0415
     from .gltf import glb_bytes  # noqa: PLC0415
     from .io import load_template, round_floats, write_bytes, write_json, write_npz, write_text  # noqa: PLC0415
