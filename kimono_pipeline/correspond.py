@@ -113,7 +113,12 @@ class CorrespondSettings:
     iterations: int = 6  # per level
     reject: tuple = (3.0, 3.0, 2.5, 2.0, 1.5)  # far-match distance per level
     normal_dot: float = 0.5  # template and scan normals must agree this much
-    tangential: float = 0.2  # weight of the tangential part of a match (point-to-plane: 0)
+    #: weight of the tangential part of a match (point-to-plane: 0). On a
+    #: smooth back a closest point a little off the vertex pulls it along the
+    #: surface and the rows bunch up (M_long_arm's back 1.4 cm short above the
+    #: fold). With ``coverage`` 0.8, 13 shipped scans: 0.2 -> 0 gave 2.28 ->
+    #: 2.22 mm mean, 5.26 -> 5.19 p95, no scan worse (0.1: 2.25 / 5.22)
+    tangential: float = 0.0
     landmark_weight: float = 10.0
     landmark_openings: tuple = OPENINGS
     part_stretch_range: tuple = (0.8, 1.25)  # u/v stretch of a part the ASAP rest allows (needs uv)
@@ -130,7 +135,14 @@ class CorrespondSettings:
     damping: float = 0.01  # pull of every vertex to where it is
     cg_rtol: float = 1e-6
     cg_maxiter: int = 200
-    coverage: float = 0.8  # weight of the scan -> template pull
+    #: weight of the scan -> template pull. It pulls along the surface too, where
+    #: the scan is sampled more densely; the sleeves' bottom folds, which it
+    #: once moved out, have their own targets now. 13 shipped scans, point-to-
+    #: plane: 0.8 -> 0.4 gave 2.22 -> 2.14 mm mean, 5.19 -> 5.11 p95 (LL_15AR
+    #: 2.56 -> 2.23, base_9AR 1.49 -> 1.56); 0.2: 2.12 / 5.09, tall_9AT 3.12;
+    #: 0: 2.09 / 5.15, tall_9AT 2.99 but its p95 7.20 -> 7.77; pulling along the
+    #: normal only, but at the borders: 2.13 / 5.01, tall_9AT 3.20
+    coverage: float = 0.4
     coverage_points: float = 2.0  # scan points per vertex that make the pull fully trusted
     coverage_samples_per_vertex: int = 2  # scan points used per template vertex
     #: per-face scale the ASAP term allows beyond the rest's stretch. None (an
