@@ -32,9 +32,10 @@ any closest-point method), so the garment's own openings anchor it:
    to where the scan continues. The opening loops are soft landmarks (closest
    point on their labelled scan boundary), except where the opening is
    narrower than the scanner resolves and at the back of the neckline, where
-   the dress form's neck hides the collar's edge. The sleeves' bottom folds, which the
-   scan loses, are pushed out to the scan's extreme beneath them (never in);
-   their top folds are held at the scan's ridge. With the scan's dimensions,
+   the dress form's neck hides the collar's edge. The sleeves' bottom folds
+   and their sewn edges below the cuffs, which the scan loses, are pushed out
+   to the scan's extreme beneath them (never in); their top folds are held at
+   the scan's ridge. With the scan's dimensions,
    the centre back's 着丈 line is held at its length in the stiffest levels
    (the back slides along itself otherwise). Stiffness goes from stiff to soft; each
    level's system is solved by conjugate gradients preconditioned by a
@@ -173,6 +174,16 @@ class CorrespondSettings:
     #: never inward; in the last ``fold_levels`` stiffness levels (needs uv).
     #: 11 shipped scans: 4.15 -> 3.79 mm mean, 10.07 -> 8.52 mm p95
     fold_weight: float = 10.0
+    #: ... and the sleeve's sewn outer edge below the cuff (袖口下, fold kind
+    #: 2), which the scan loses too: on tall_9AT its true points lie 19-35 mm
+    #: from the scan, and the edge came out up to 1 cm in. Its two sheets meet
+    #: at a seam, not round a fold: ``seam_round`` instead of ``fold_round``.
+    #: 13 shipped scans, mean / p95 (tall_9AT's mean): without 2.14 / 5.11
+    #: (3.07); seam_round 0: 2.15 / 5.10 (3.02), 0.5: 2.14 / 5.10 (2.95), 1:
+    #: 2.19 / 5.17 (2.82); with 0.5 L_short_arm 2.09 -> 2.22 and short_wide
+    #: 2.53 -> 2.62, M_long_arm 2.59 -> 2.53 and tall_slim 2.46 -> 2.41
+    sleeve_seam_fold: bool = True
+    seam_round: float = 0.5
     fold_levels: int = 5
     fold_inset: float = 6.0
     fold_reach: float = 2.5
@@ -567,10 +578,13 @@ class Corresponder:
         bottom fold over the top fold and back down, so its two bolt ends (min
         and max v) meet on the same vertices, and the top fold is the middle of
         its bolt length. ``fold_idx`` are those vertices (not on an opening),
-        ``fold_kind`` 0 for the bottom, 1 for the top; ``fold_in`` (k, 2) the
+        ``fold_kind`` 0 for the bottom, 1 for the top, 2 for the sewn edge
+        below the cuff (the piece's cuff-side column, with
+        :attr:`CorrespondSettings.sleeve_seam_fold`); ``fold_in`` (k, 2) the
         vertices ``fold_inset`` (bottom) or ``ridge_inset`` (top) cm along the
-        bolt from each, front and back (same u), whose midpoint lies inside the
-        sleeve."""
+        bolt from each, front and back (same u), or ``fold_inset`` cm across it
+        on the front and the back sheet (the sewn edge), whose midpoint lies
+        inside the sleeve."""
         self.fold_idx = np.zeros(0, np.int64)
         self.fold_in = np.zeros((0, 2), np.int64)
         self.fold_kind = np.zeros(0, np.int64)
@@ -600,8 +614,21 @@ class Corresponder:
                 idx.append(v)
                 inn.append((vv[a], vv[b]))
                 kind.append(0)
-            # the top fold (袖山) runs along the middle of the piece's bolt length
             mid = 0.5 * (lo + hi)
+            if self.s.sleeve_seam_fold:
+                # the cuff-side column below the cuff (袖口下), front sheet's
+                # bolt position: its two sheets meet there as at the bottom fold
+                umax = U[:, 0].max()
+                edge = np.unique(vv[(U[:, 0] >= umax - tol) & (U[:, 1] < mid - tol)])
+                edge = edge[~self.on_opening[edge] & ~np.isin(edge, both)]
+                for v in edge:
+                    vf = U[(vv == v) & (U[:, 1] < mid), 1][0]
+                    _, a = tree.query([umax - self.s.fold_inset, vf])
+                    _, b = tree.query([umax - self.s.fold_inset, lo + hi - vf])
+                    idx.append(v)
+                    inn.append((vv[a], vv[b]))
+                    kind.append(2)
+            # the top fold (袖山) runs along the middle of the piece's bolt length
             top = np.unique(vv[np.abs(U[:, 1] - mid) <= tol])
             for v in top[~self.on_opening[top]]:
                 u = U[vv == v][0, 0]
@@ -705,7 +732,8 @@ class Corresponder:
                 if self.fold_kind[i] == 1:  # the scanned top fold: the scan's ridge, ridge_offset short
                     ext[i] = far + self.s.ridge_offset
                 else:
-                    ext[i] = max(0.0, far + 0.5 * self.s.fold_round * sep[i])
+                    rnd = self.s.fold_round if self.fold_kind[i] == 0 else self.s.seam_round
+                    ext[i] = max(0.0, far + 0.5 * rnd * sep[i])
         return P + ext[:, None] * d
 
     def _jacobian(self, X: np.ndarray) -> np.ndarray:

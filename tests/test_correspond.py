@@ -20,6 +20,7 @@ from kimono_pipeline.clean import run as clean
 from kimono_pipeline.correspond import (
     Corresponder,
     CorrespondError,
+    CorrespondSettings,
     _chains,
     _rotations,
     closest_on_segments,
@@ -132,22 +133,23 @@ def test_template_openings_are_the_garment_openings():
         ("L_11AR", 1.9, 3.3, 1.0, 2.0),
         ("S_7AR", 2.0, 5.4, 1.0, 4.5),
         ("M_long_arm", 2.8, 6.9, 3.2, 7.5),
-        ("tall_9AT", 3.4, 7.8, 2.5, 8.5),
+        ("tall_9AT", 3.2, 7.6, 2.5, 8.5),
         ("petite_7AP", 2.4, 5.5, 1.0, 4.0),
     ],
 )
 def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm, centre_back_mm):
-    # measured (benchmarks/correspond_report.py): L_11AR 1.60 / 2.82 mm, S_7AR 1.72 / 4.45 mm, M_long_arm
-    # 2.59 / 6.51 mm, tall_9AT 3.07 / 7.37, petite_7AP 2.26 / 5.02; with a tangential pull of 0.2 and twice
-    # the coverage pull 1.62 / 2.97, 1.72 / 4.69, 2.71 / 6.75, 3.14 / 7.24, 2.21 / 5.03 (centre back 3.2,
-    # sleeves 0.1); without the key rows petite_7AP 3.32 / 9.56 (its back 9 mm low at the 身八つ口), with
-    # the upper body's alone 2.99 / 7.50, the others the same within 0.01; without the centre back's
-    # length 1.67 / 3.00, 1.78 / 4.89, 2.74 / 7.13 and 3.44 / 9.67 (the centre back above the fold, mean error
-    # 1.1, 3.6, 6.3 and 7.1 mm, was 1.4, 4.0, 8.7 and 11.7); without the sleeves' top fold (and the
-    # centre back) 1.66 / 3.00, 1.87 / 4.98 and 3.32 / 7.52 (M_long_arm's sleeves 4.8 mm too high, now 2.7);
-    # with a per-face scale of 0.85-1.2 and without the sizing's stretch 1.87 / 3.56, 2.32 / 6.24 and
-    # 4.63 / 8.60; before the cuffs and underarm openings kept their length 2.14 / 4.09, 2.60 / 7.47 and
-    # 5.06 / 10.75
+    # measured (benchmarks/correspond_report.py): L_11AR 1.56 / 2.75 mm, S_7AR 1.76 / 4.46 mm, M_long_arm
+    # 2.53 / 6.51 mm, tall_9AT 2.95 / 7.25, petite_7AP 2.30 / 5.04; without the sleeves' sewn edges below
+    # the cuffs 1.60 / 2.82, 1.72 / 4.45, 2.59 / 6.51, 3.07 / 7.37, 2.26 / 5.02; with a tangential pull of 0.2
+    # and twice the coverage pull 1.62 / 2.97, 1.72 / 4.69, 2.71 / 6.75, 3.14 / 7.24, 2.21 / 5.03 (centre back
+    # 3.2, sleeves 0.1); without the key rows petite_7AP 3.32 / 9.56 (its back 9 mm low at the 身八つ口),
+    # with the upper body's alone 2.99 / 7.50, the others the same within 0.01; without the centre
+    # back's length 1.67 / 3.00, 1.78 / 4.89, 2.74 / 7.13 and 3.44 / 9.67 (the centre back above the fold,
+    # mean error 1.1, 3.6, 6.3 and 7.1 mm, was 1.4, 4.0, 8.7 and 11.7); without the sleeves' top fold
+    # (and the centre back) 1.66 / 3.00, 1.87 / 4.98 and 3.32 / 7.52 (M_long_arm's sleeves 4.8 mm too high,
+    # now 2.7); with a per-face scale of 0.85-1.2 and without the sizing's stretch 1.87 / 3.56,
+    # 2.32 / 6.24 and 4.63 / 8.60; before the cuffs and underarm openings kept their length 2.14 / 4.09,
+    # 2.60 / 7.47 and 5.06 / 10.75
     d = RAW / scan_id
     clean(d, tmp_path / "c.ply", tmp_path / "c.json")
     rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
@@ -408,3 +410,34 @@ def test_key_row_stretch_is_the_true_rows_stretch():
         for g in np.unique(co.group[co.row_family >= 0]):
             assert np.average(faces[co.group == g], weights=co.area[co.group == g]) == pytest.approx(1.0)
     assert changed >= 1  # petite_7AP: 袖付 19.7 cm, 衽下がり 20.83 (the template's 20.83, 22.73)
+
+
+def test_sleeve_folds_are_the_bottom_fold_the_top_fold_and_the_sewn_edge_below_the_cuff():
+    """The fold targets' vertices, against the cutting layout: per sleeve, the
+    bottom fold and the top fold (the piece's bolt ends and middle) and the
+    cuff-side column strictly between the bottom fold and the cuff's bottom,
+    袖丈 - 袖口 up the bolt (the template's own dimensions)."""
+    with np.load(TEMPLATE / "template.npz") as t:
+        V, F, fp, uv = t["V"], t["F"], t["face_part"], t["uv_corners"]
+        names = [str(p) for p in t["part_names"]]
+        dims = json.loads(str(t["dims_json"]))
+    co = Corresponder(V, F, fp, names, uv)
+    op = template_openings(V, F, fp, names)
+    opening = set(np.concatenate(list(op.values())))
+    for side in "LR":
+        m = fp == names.index(f"sode_{side}")
+        vv, U = F[m].ravel(), uv[m].reshape(-1, 2)
+        lo, hi = U[:, 1].min(), U[:, 1].max()
+        up = np.minimum(U[:, 1], lo + hi - U[:, 1]) - lo  # cm above the bottom fold, either sheet
+        cuff = np.isin(vv, op[f"cuff_{side}"])
+        assert np.ptp(U[cuff, 0]) < 1e-9  # the cuff is one column of the piece
+        assert up[cuff].min() == pytest.approx(dims["sodetake"] - dims["sodeguchi"], abs=1e-6)
+        col = np.abs(U[:, 0] - U[cuff, 0][0]) < 1e-9
+        kinds = {k: set(co.fold_idx[co.fold_kind == k]) & set(vv) for k in range(3)}
+        assert kinds[0] == set(vv[up < 1e-9]) - opening
+        assert kinds[1] == set(vv[np.abs(up - (hi - lo) / 2) < 1e-9]) - opening
+        between = col & (up > 1e-6) & (up < dims["sodetake"] - dims["sodeguchi"] - 1e-6)
+        assert kinds[2] == set(vv[between]) and len(kinds[2]) > 10
+    assert len(
+        Corresponder(V, F, fp, names, uv, settings=CorrespondSettings(sleeve_seam_fold=False)).fold_idx
+    ) == sum(len(co.fold_idx[co.fold_kind == k]) for k in (0, 1))
