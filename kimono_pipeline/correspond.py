@@ -136,14 +136,13 @@ class CorrespondSettings:
     damping: float = 0.01  # pull of every vertex to where it is
     cg_rtol: float = 1e-6
     cg_maxiter: int = 200
-    #: weight of the scan -> template pull. It pulls along the surface too, where
-    #: the scan is sampled more densely; the sleeves' bottom folds, which it
-    #: once moved out, have their own targets now. 13 shipped scans, point-to-
-    #: plane: 0.8 -> 0.4 gave 2.22 -> 2.14 mm mean, 5.19 -> 5.11 p95 (LL_15AR
-    #: 2.56 -> 2.23, base_9AR 1.49 -> 1.56); 0.2: 2.12 / 5.09, tall_9AT 3.12;
-    #: 0: 2.09 / 5.15, tall_9AT 2.99 but its p95 7.20 -> 7.77; pulling along the
-    #: normal only, but at the borders: 2.13 / 5.01, tall_9AT 3.20
-    coverage: float = 0.4
+    #: weight of the scan -> template pull. It pulls along the surface too,
+    #: where the scan is sampled more densely, but a weaker pull does not make
+    #: a better library: 0.8 -> 0.4 (point-to-plane, with the sleeves' sewn
+    #: edges) gave 2.22 -> 2.14 mm mean correspondence error on the 13 shipped
+    #: scans, 5.18 -> 5.10 p95, but the fit's leave-one-out error went 3.99 ->
+    #: 4.02 mm mean and the fresh bodies' 2.46 -> 2.49 (benchmarks/fit_report.py)
+    coverage: float = 0.8
     coverage_points: float = 2.0  # scan points per vertex that make the pull fully trusted
     coverage_samples_per_vertex: int = 2  # scan points used per template vertex
     #: per-face scale the ASAP term allows beyond the rest's stretch. None (an
@@ -178,10 +177,11 @@ class CorrespondSettings:
     #: 2), which the scan loses too: on tall_9AT its true points lie 19-35 mm
     #: from the scan, and the edge came out up to 1 cm in. Its two sheets meet
     #: at a seam, not round a fold: ``seam_round`` instead of ``fold_round``.
-    #: 13 shipped scans, mean / p95 (tall_9AT's mean): without 2.14 / 5.11
-    #: (3.07); seam_round 0: 2.15 / 5.10 (3.02), 0.5: 2.14 / 5.10 (2.95), 1:
-    #: 2.19 / 5.17 (2.82); with 0.5 L_short_arm 2.09 -> 2.22 and short_wide
-    #: 2.53 -> 2.62, M_long_arm 2.59 -> 2.53 and tall_slim 2.46 -> 2.41
+    #: 13 shipped scans, mean / p95 (tall_9AT's mean): without 2.22 / 5.19
+    #: (3.08), with 2.22 / 5.18 (2.97); L_short_arm 2.42 -> 2.48, LL_15AR
+    #: 2.56 -> 2.63, tall_slim 2.56 -> 2.52. With ``coverage`` 0.4: without
+    #: 2.14 / 5.11 (3.07); seam_round 0: 2.15 / 5.10 (3.02), 0.5: 2.14 / 5.10
+    #: (2.95), 1: 2.19 / 5.17 (2.82)
     sleeve_seam_fold: bool = True
     seam_round: float = 0.5
     fold_levels: int = 5

@@ -138,18 +138,17 @@ def test_template_openings_are_the_garment_openings():
     ],
 )
 def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm, centre_back_mm):
-    # measured (benchmarks/correspond_report.py): L_11AR 1.56 / 2.75 mm, S_7AR 1.76 / 4.46 mm, M_long_arm
-    # 2.53 / 6.51 mm, tall_9AT 2.95 / 7.25, petite_7AP 2.30 / 5.04; without the sleeves' sewn edges below
-    # the cuffs 1.60 / 2.82, 1.72 / 4.45, 2.59 / 6.51, 3.07 / 7.37, 2.26 / 5.02; with a tangential pull of 0.2
-    # and twice the coverage pull 1.62 / 2.97, 1.72 / 4.69, 2.71 / 6.75, 3.14 / 7.24, 2.21 / 5.03 (centre back
-    # 3.2, sleeves 0.1); without the key rows petite_7AP 3.32 / 9.56 (its back 9 mm low at the 身八つ口),
-    # with the upper body's alone 2.99 / 7.50, the others the same within 0.01; without the centre
-    # back's length 1.67 / 3.00, 1.78 / 4.89, 2.74 / 7.13 and 3.44 / 9.67 (the centre back above the fold,
-    # mean error 1.1, 3.6, 6.3 and 7.1 mm, was 1.4, 4.0, 8.7 and 11.7); without the sleeves' top fold
-    # (and the centre back) 1.66 / 3.00, 1.87 / 4.98 and 3.32 / 7.52 (M_long_arm's sleeves 4.8 mm too high,
-    # now 2.7); with a per-face scale of 0.85-1.2 and without the sizing's stretch 1.87 / 3.56,
-    # 2.32 / 6.24 and 4.63 / 8.60; before the cuffs and underarm openings kept their length 2.14 / 4.09,
-    # 2.60 / 7.47 and 5.06 / 10.75
+    # measured (benchmarks/correspond_report.py): L_11AR 1.58 / 2.90 mm, S_7AR 1.75 / 4.61 mm, M_long_arm
+    # 2.54 / 6.54 mm, tall_9AT 2.97 / 7.07, petite_7AP 2.27 / 5.02; without the sleeves' sewn edges below
+    # the cuffs 1.61 / 2.95, 1.72 / 4.60, 2.57 / 6.56, 3.08 / 7.20, 2.21 / 4.98; with a tangential pull of 0.2
+    # 1.62 / 2.97, 1.72 / 4.69, 2.71 / 6.75, 3.14 / 7.24, 2.21 / 5.03 (centre back 3.2, sleeves 0.1); without
+    # the key rows petite_7AP 3.32 / 9.56 (its back 9 mm low at the 身八つ口), with the upper body's alone
+    # 2.99 / 7.50, the others the same within 0.01; without the centre back's length 1.67 / 3.00,
+    # 1.78 / 4.89, 2.74 / 7.13 and 3.44 / 9.67 (the centre back above the fold, mean error 1.1, 3.6, 6.3 and
+    # 7.1 mm, was 1.4, 4.0, 8.7 and 11.7); without the sleeves' top fold (and the centre back)
+    # 1.66 / 3.00, 1.87 / 4.98 and 3.32 / 7.52 (M_long_arm's sleeves 4.8 mm too high, now 2.7); with a
+    # per-face scale of 0.85-1.2 and without the sizing's stretch 1.87 / 3.56, 2.32 / 6.24 and 4.63 / 8.60;
+    # before the cuffs and underarm openings kept their length 2.14 / 4.09, 2.60 / 7.47 and 5.06 / 10.75
     d = RAW / scan_id
     clean(d, tmp_path / "c.ply", tmp_path / "c.json")
     rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
