@@ -114,11 +114,11 @@ class CorrespondSettings:
     iterations: int = 6  # per level
     reject: tuple = (3.0, 3.0, 2.5, 2.0, 1.5)  # far-match distance per level
     normal_dot: float = 0.5  # template and scan normals must agree this much
-    #: weight of the tangential part of a match (point-to-plane: 0). On a
-    #: smooth back a closest point a little off the vertex pulls it along the
-    #: surface and the rows bunch up (M_long_arm's back 1.4 cm short above the
-    #: fold). With ``coverage`` 0.8, 13 shipped scans: 0.2 -> 0 gave 2.28 ->
-    #: 2.22 mm mean, 5.26 -> 5.19 p95, no scan worse (0.1: 2.25 / 5.22)
+    #: weight of the tangential part of a match (point-to-plane: 0): a closest
+    #: point a little off the vertex pulls it along the surface, where nothing
+    #: says it should go. With ``coverage`` 0.8, 13 shipped scans: 0.2 -> 0
+    #: gave 2.28 -> 2.22 mm mean, 5.26 -> 5.19 p95, no scan worse (0.1: 2.25 /
+    #: 5.22); M_long_arm's centre back stays 1.4 cm short above the fold
     tangential: float = 0.0
     landmark_weight: float = 10.0
     landmark_openings: tuple = OPENINGS
