@@ -233,20 +233,23 @@ class Fitter:
         self.rows = template_rows(self.F, lib["uv_corners"], lib["piece"], lib["piece_names"], tdims, skirt)
         self.row_D = depth_derivative(self.F, lib["uv_corners"], self.rows)
         self._row_edges = {d: lib[f"edges__{d}"] for d in self.dim_names}
+        from .measure import dimensions  # noqa: PLC0415
+
+        self._row_base_dims = dimensions(self.base, self._row_edges)
 
     def _row_shift(self, target: dict) -> np.ndarray | None:
         """(n,) cm: each vertex's move along its depth from the template's rows to
         those of tailoring dimensions ``target``; None when there is none."""
         if self.rows is None:
             return None
-        from .rows import SHIFT_TOL, key_row_depths, key_row_knots, row_shift  # noqa: PLC0415
+        from .rows import dims_row_shift  # noqa: PLC0415
 
-        knots = key_row_knots(self.rows["key_depth"], key_row_depths(target))
-        shift = None if knots is None else row_shift(self.rows, knots, to_template=False)
-        return shift if shift is not None and np.abs(shift).max() >= SHIFT_TOL else None
+        return dims_row_shift(self.rows, target, to_template=False)
 
     def _to_rows(self, X: np.ndarray, shift: np.ndarray | None) -> np.ndarray:
-        return X if shift is None else X + shift[:, None] * (self.row_D @ X)
+        from .rows import move_rows  # noqa: PLC0415
+
+        return X if shift is None else move_rows(X, self.row_D, shift)
 
     def _row_ratio(self, shift: np.ndarray | None) -> np.ndarray:
         """(d,) each dimension's line measured in the template's rows over the
@@ -255,7 +258,7 @@ class Fitter:
             return np.ones(len(self.dim_names))
         from .measure import dimensions  # noqa: PLC0415
 
-        a = dimensions(self.base, self._row_edges)
+        a = self._row_base_dims
         b = dimensions(self._to_rows(self.base, shift), self._row_edges)
         return np.array([a[d] / b[d] for d in self.dim_names])
 

@@ -198,15 +198,27 @@ def row_shift(rows: dict, knots, *, to_template: bool) -> np.ndarray:
     return out
 
 
+def dims_row_shift(rows: dict, dims: dict, *, to_template: bool) -> np.ndarray | None:
+    """:func:`row_shift` between the template's rows and the key rows of
+    tailoring dimensions ``dims`` (cm); None when there is nothing to move
+    (no shift above :data:`SHIFT_TOL`, or rows not in the template's order)."""
+    knots = key_row_knots(rows["key_depth"], key_row_depths(dims))
+    if knots is None:
+        return None
+    shift = row_shift(rows, knots, to_template=to_template)
+    return shift if np.abs(shift).max() >= SHIFT_TOL else None
+
+
+def move_rows(X: np.ndarray, D: sp.csr_matrix, shift: np.ndarray | None) -> np.ndarray:
+    """``X`` ((n, 3) cm) with every vertex moved along the surface by its
+    ``shift`` ((n,) cm along its depth; None: ``X`` itself), first order: the
+    shift times the surface's derivative along the depth (``D``,
+    :func:`depth_derivative`)."""
+    return X if shift is None else X + shift[:, None] * (D @ X)
+
+
 def to_template_rows(X: np.ndarray, rows: dict, D: sp.csr_matrix, dims: dict) -> np.ndarray:
     """``X`` ((n, 3) cm, its rows at the key rows of ``dims``) with every
     upper-body and sleeve vertex moved along the surface to where the
-    template's rows are (first order: by its depth shift times the surface's
-    derivative along the depth, :func:`depth_derivative`)."""
-    knots = key_row_knots(rows["key_depth"], key_row_depths(dims))
-    if knots is None:
-        return X
-    shift = row_shift(rows, knots, to_template=True)
-    if np.abs(shift).max() < SHIFT_TOL:
-        return X
-    return X + shift[:, None] * (D @ X)
+    template's rows are (:func:`move_rows`)."""
+    return move_rows(X, D, dims_row_shift(rows, dims, to_template=True))
