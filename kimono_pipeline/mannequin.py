@@ -11,9 +11,60 @@ import trimesh
 
 SKIN = (0.86, 0.76, 0.66)
 STAND = (0.18, 0.18, 0.2)
+#: cm: the neck stub's base (the centre of its lower cap) below the collar's top
+NECK_DROP = 1.0
+#: cm: length of the neck stub between its caps
+NECK_LENGTH = 12.0
+#: cm: the neck's axis in front of the side seams' depth. The virtual tailor's
+#: collar sits farther back the more it is pulled back (衣紋), about 0.55 cm per
+#: cm; with the neck here the shipped collar with the least 衣紋 (M_long_arm,
+#: 0.25 cm) touches the nape and the others stand off it, as on a dress form.
+#: At the side seams' depth the back of that collar lay 3 cm inside the neck.
+NECK_FORWARD = 3.5
+#: cm: the least gap between the neck and the garment: a collar worn with
+#: hardly any 衣紋 lies against the back of the neck; it never passes through it.
+NECK_GAP = 0.2
+#: cm: the step and the farthest forward move :func:`neck_axis_z` tries
+NECK_STEP = 0.05
+NECK_MAX_FORWARD = 10.0
 
 
-def build_mannequin(body: dict, info: dict) -> list[tuple[trimesh.Trimesh, tuple]]:
+def neck_axis_z(V: np.ndarray, *, radius: float, y_base: float, z_start: float) -> float:
+    """z (cm) of the neck stub's vertical axis (x = 0): the first from ``z_start``
+    forward (+z) at which the stub clears every garment vertex by :data:`NECK_GAP`.
+
+    The generated collar does not know the dress form: where its back lay inside
+    the neck, the scans showed skin where the collar is, and the clean stage cut
+    the collar's back away.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        The garment's vertices, cm, template frame.
+    radius : float
+        The stub's radius, cm.
+    y_base : float
+        Height of the centre of the stub's lower cap, cm.
+    z_start : float
+        Where the axis stands if nothing is in the way, cm.
+    """
+    V = np.asarray(V, float)
+    # distance to the axis segment: its height part does not depend on z
+    dy = np.maximum(0.0, np.maximum(y_base - V[:, 1], V[:, 1] - (y_base + NECK_LENGTH)))
+    near = dy < radius + NECK_GAP
+    dy, x, z = dy[near], V[near, 0], V[near, 2]
+    for z_axis in z_start + np.arange(0.0, NECK_MAX_FORWARD + NECK_STEP / 2, NECK_STEP):
+        if np.sqrt(dy**2 + x**2 + (z - z_axis) ** 2).min(initial=np.inf) >= radius + NECK_GAP:
+            return float(z_axis)
+    raise ValueError(
+        f"neck_axis_z: no place for a neck of radius {radius:.2f} cm within "
+        f"{NECK_MAX_FORWARD} cm in front of z = {z_start:.2f} clears the garment"
+    )
+
+
+def build_mannequin(
+    body: dict, info: dict, V: np.ndarray | None = None
+) -> list[tuple[trimesh.Trimesh, tuple]]:
     """Visible mannequin parts as ``[(mesh, rgb), ...]`` in cm, template frame.
 
     Parameters
@@ -22,17 +73,24 @@ def build_mannequin(body: dict, info: dict) -> list[tuple[trimesh.Trimesh, tuple
         Body measurements (``neck`` optional, cm).
     info : dict
         :attr:`kimono_pipeline.garment.Kimono.info` of the kimono it wears.
+    V : (n, 3) float, optional
+        The kimono's vertices (cm): the neck, :data:`NECK_FORWARD` in front of
+        the side seams, moves farther forward if the collar is in its way
+        (:func:`neck_axis_z`). Without them it stands there unchecked.
     """
     neck = body.get("neck") or 33.0
     r_n = neck / (2 * np.pi)
     x_s, z_s = info["side_seam_xz"]
-    y_top = info["y_top"]
+    y_base = info["y_top"] - NECK_DROP
+    z_s = z_s + NECK_FORWARD
+    if V is not None:
+        z_s = neck_axis_z(V, radius=r_n, y_base=y_base, z_start=z_s)
     parts = []
-    stub = trimesh.creation.capsule(height=12.0, radius=r_n, count=[24, 12])
-    stub.apply_translation([0.0, 0.0, 6.0])  # capsule along +z from its base
+    stub = trimesh.creation.capsule(height=NECK_LENGTH, radius=r_n, count=[24, 12])
+    stub.apply_translation([0.0, 0.0, NECK_LENGTH / 2])  # capsule along +z from its base
     R = trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0])
     stub.apply_transform(R)
-    stub.apply_translation([0.0, y_top - 1.0, z_s])
+    stub.apply_translation([0.0, y_base, z_s])
     parts.append((stub, SKIN))
     S = np.array(info["shoulder_S"])
     A = np.array(info["arm_dir"])

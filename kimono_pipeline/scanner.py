@@ -84,8 +84,11 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
     from .mannequin import build_mannequin  # noqa: PLC0415
 
     s = settings or ScannerSettings()
-    rng = np.random.default_rng(seed)
-    parts = build_mannequin(body, kimono.info)
+    # one stream per use: the pose and the fragments do not depend on what the
+    # rays hit, and each ray's noise not on the others' (a change to the
+    # garment or the dress form changes the scan only where it shows)
+    rng_noise, rng_fragments, rng_pose = np.random.default_rng(seed).spawn(3)
+    parts = build_mannequin(body, kimono.info, kimono.V)
     Vs = [kimono.V.astype(np.float32)]
     Fs = [kimono.F.astype(np.uint32)]
     scene = o3d.t.geometry.RaycastingScene()
@@ -123,7 +126,8 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
         garment = gid == ids[0]
         keep = hit & (np.abs(cosang) > s.grazing_cos) & ~(garment & (cosang > 0))
         P = r[keep, :3] + r[keep, 3:] * t[keep, None]
-        P = P + d[keep] * rng.normal(0.0, s.noise_mm / MM_PER_CM, (keep.sum(), 1))
+        noise = rng_noise.normal(0.0, s.noise_mm / MM_PER_CM, (len(keep), 1))
+        P = P + d[keep] * noise[keep]
         col = np.empty((keep.sum(), 3))
         gk = garment[keep]
         if gk.any():
@@ -169,22 +173,22 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
     fr_V, fr_F, fr_C = [], [], []
     base = len(V)
     for _ in range(s.fragments):
-        c0 = kimono.V[rng.integers(len(kimono.V))] + rng.normal(0, 1, 3) * [15, 10, 15]
+        c0 = kimono.V[rng_fragments.integers(len(kimono.V))] + rng_fragments.normal(0, 1, 3) * [15, 10, 15]
         g = np.stack(np.meshgrid(np.arange(4), np.arange(4), indexing="ij"), -1).reshape(-1, 2)
-        e1, e2 = np.linalg.qr(rng.normal(size=(3, 2)))[0].T
-        pts = c0 + 0.6 * (g[:, :1] * e1 + g[:, 1:] * e2) + rng.normal(0, 0.05, (16, 3))
+        e1, e2 = np.linalg.qr(rng_fragments.normal(size=(3, 2)))[0].T
+        pts = c0 + 0.6 * (g[:, :1] * e1 + g[:, 1:] * e2) + rng_fragments.normal(0, 0.05, (16, 3))
         quads = np.array(
             [[i * 4 + j, i * 4 + j + 1, (i + 1) * 4 + j + 1] for i in range(3) for j in range(3)]
             + [[i * 4 + j, (i + 1) * 4 + j + 1, (i + 1) * 4 + j] for i in range(3) for j in range(3)]
         )
         fr_V.append(pts)
         fr_F.append(quads + base)
-        fr_C.append(np.tile(rng.uniform(0.2, 0.8, 3), (16, 1)))
+        fr_C.append(np.tile(rng_fragments.uniform(0.2, 0.8, 3), (16, 1)))
         base += 16
     V = np.concatenate([V] + fr_V)
     F = np.concatenate([F] + fr_F)
     C = np.concatenate([C] + fr_C)
-    R, t = _random_pose(rng, s)
+    R, t = _random_pose(rng_pose, s)
     Vmm = (V * MM_PER_CM) @ R.T + t
     M = np.eye(4)
     M[:3, :3] = R * MM_PER_CM

@@ -128,27 +128,34 @@ def test_template_openings_are_the_garment_openings():
 
 
 @pytest.mark.parametrize(
-    ("scan_id", "mean_mm", "p95_mm", "sleeve_dy_mm", "centre_back_mm"),
+    ("scan_id", "mean_mm", "p95_mm", "sleeve_dy_mm", "centre_back_mm", "surface_cm"),
     [
-        ("L_11AR", 1.9, 3.3, 1.0, 2.0),
-        ("S_7AR", 2.0, 5.4, 1.0, 4.5),
-        ("M_long_arm", 2.8, 6.9, 3.2, 7.5),
-        ("tall_9AT", 3.2, 7.6, 2.5, 8.5),
-        ("petite_7AP", 2.4, 5.5, 1.0, 4.0),
+        ("L_11AR", 1.9, 3.3, 1.0, 2.0, 0.065),
+        ("S_7AR", 2.0, 5.4, 1.0, 4.5, 0.08),
+        ("M_long_arm", 2.8, 6.9, 3.2, 7.5, 0.065),
+        ("tall_9AT", 3.2, 7.6, 2.5, 8.5, 0.095),
+        ("petite_7AP", 2.4, 5.5, 1.0, 4.0, 0.08),
     ],
 )
-def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm, centre_back_mm):
-    # measured (benchmarks/correspond_report.py): L_11AR 1.58 / 2.90 mm, S_7AR 1.75 / 4.61 mm, M_long_arm
-    # 2.54 / 6.54 mm, tall_9AT 2.97 / 7.07, petite_7AP 2.27 / 5.02; without the sleeves' sewn edges below
-    # the cuffs 1.61 / 2.95, 1.72 / 4.60, 2.57 / 6.56, 3.08 / 7.20, 2.21 / 4.98; with a tangential pull of 0.2
-    # 1.62 / 2.97, 1.72 / 4.69, 2.71 / 6.75, 3.14 / 7.24, 2.21 / 5.03 (centre back 3.2, sleeves 0.1); without
-    # the key rows petite_7AP 3.32 / 9.56 (its back 9 mm low at the 身八つ口), with the upper body's alone
-    # 2.99 / 7.50, the others the same within 0.01; without the centre back's length 1.67 / 3.00,
-    # 1.78 / 4.89, 2.74 / 7.13 and 3.44 / 9.67 (the centre back above the fold, mean error 1.1, 3.6, 6.3 and
-    # 7.1 mm, was 1.4, 4.0, 8.7 and 11.7); without the sleeves' top fold (and the centre back)
-    # 1.66 / 3.00, 1.87 / 4.98 and 3.32 / 7.52 (M_long_arm's sleeves 4.8 mm too high, now 2.7); with a
-    # per-face scale of 0.85-1.2 and without the sizing's stretch 1.87 / 3.56, 2.32 / 6.24 and 4.63 / 8.60;
-    # before the cuffs and underarm openings kept their length 2.14 / 4.09, 2.60 / 7.47 and 5.06 / 10.75
+def test_correspondence_error_against_truth(
+    tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm, centre_back_mm, surface_cm
+):
+    # measured (benchmarks/correspond_report.py) on the scans with the dress form's neck out of the
+    # collar: L_11AR 1.52 / 2.99 mm, S_7AR 1.64 / 4.45, M_long_arm 2.57 / 6.24, tall_9AT 2.94 / 7.16,
+    # petite_7AP 2.08 / 5.04; sleeves 0.1, 0.4, 2.3, 1.5, 0.7 mm high or low; centre back 1.2, 3.2, 6.1,
+    # 7.0, 3.0 mm; surface distance 0.052, 0.069, 0.053, 0.087, 0.069 cm (tall_9AT 0.077 on the earlier
+    # scan, when one bound of 0.08 held all five). On the earlier scans: L_11AR 1.58 / 2.90 mm, S_7AR 1.75
+    # / 4.61 mm, M_long_arm 2.54 / 6.54 mm, tall_9AT 2.97 / 7.07, petite_7AP 2.27 / 5.02; without the
+    # sleeves' sewn edges below the cuffs 1.61 / 2.95, 1.72 / 4.60, 2.57 / 6.56, 3.08 / 7.20, 2.21 / 4.98;
+    # with a tangential pull of 0.2 1.62 / 2.97, 1.72 / 4.69, 2.71 / 6.75, 3.14 / 7.24, 2.21 / 5.03
+    # (centre back 3.2, sleeves 0.1); without the key rows petite_7AP 3.32 / 9.56 (its back 9 mm low at
+    # the 身八つ口), with the upper body's alone 2.99 / 7.50, the others the same within 0.01; without the
+    # centre back's length 1.67 / 3.00, 1.78 / 4.89, 2.74 / 7.13 and 3.44 / 9.67 (the centre back above
+    # the fold, mean error 1.1, 3.6, 6.3 and 7.1 mm, was 1.4, 4.0, 8.7 and 11.7); without the sleeves' top
+    # fold (and the centre back) 1.66 / 3.00, 1.87 / 4.98 and 3.32 / 7.52 (M_long_arm's sleeves 4.8 mm too
+    # high, now 2.7); with a per-face scale of 0.85-1.2 and without the sizing's stretch 1.87 / 3.56, 2.32
+    # / 6.24 and 4.63 / 8.60; before the cuffs and underarm openings kept their length 2.14 / 4.09, 2.60 /
+    # 7.47 and 5.06 / 10.75
     d = RAW / scan_id
     clean(d, tmp_path / "c.ply", tmp_path / "c.json")
     rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
@@ -166,10 +173,10 @@ def test_correspondence_error_against_truth(tmp_path, scan_id, mean_mm, p95_mm, 
         centre_back = _chains(t["edges_kitake"])
     # a sleeve slides freely up and down in its own plane: its height is the top fold's
     assert abs(10.0 * (X - true)[sleeves, 1].mean()) < sleeve_dy_mm
-    # the back, smooth and with its neckline hidden, slides along itself: 着丈 holds it
+    # the back, smooth, slides along itself: 着丈 holds it
     upper = max(centre_back, key=lambda c: true[c, 1].max())
     assert e[upper].mean() < centre_back_mm
-    assert fig["surface_distance_cm"]["mean"] < 0.08  # cm; measured 0.050 and 0.060
+    assert fig["surface_distance_cm"]["mean"] < surface_cm
     assert fig["openings_used"] == ["hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R"]
     sized = fig["sized_stretch"]
     assert sorted(sized) == [

@@ -61,6 +61,28 @@ def test_cloth_barely_stretches_and_no_uv_flips(seven_kimono, i):
     assert r["flipped"] == 0
 
 
+@pytest.mark.parametrize("i", range(7))
+def test_the_dress_form_never_cuts_into_the_garment(seven_kimono, i):
+    """The scanner's mannequin (neck stub, hands, stand) stays outside the cloth:
+    with the neck at the side seams' depth, the back of the collar lay up to 3 cm
+    inside it on the low-衣紋 bodies (148, 166 and 168 cm here)."""
+    import trimesh
+
+    from kimono_pipeline.mannequin import NECK_GAP, build_mannequin
+    from tests.conftest import SEVEN_BODIES
+
+    k = seven_kimono[i]
+    # vertices and edge midpoints: a thin part could pass between vertices
+    E = np.concatenate([k.F[:, [0, 1]], k.F[:, [1, 2]], k.F[:, [2, 0]]])
+    P = np.concatenate([k.V, 0.5 * (k.V[E[:, 0]] + k.V[E[:, 1]])])
+    for j, (mesh, _) in enumerate(build_mannequin(SEVEN_BODIES[i], k.info, k.V)):
+        near = np.all((P > mesh.bounds[0] - 1.0) & (P < mesh.bounds[1] + 1.0), axis=1)
+        if not near.any():
+            continue
+        depth = trimesh.proximity.signed_distance(mesh, P[near]).max()  # trimesh: > 0 inside
+        assert depth <= (-0.9 * NECK_GAP if j == 0 else 0.0), (j, depth)
+
+
 def test_all_bodies_share_the_template_topology(seven_kimono):
     F0 = seven_kimono[3].F
     for k in seven_kimono:
