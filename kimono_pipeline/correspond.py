@@ -32,7 +32,7 @@ any closest-point method), so the garment's own openings anchor it:
    to where the scan continues. The opening loops are soft landmarks (closest
    point on their labelled scan boundary), except where the opening is
    narrower than the scanner resolves and at the back of the neckline, where
-   the dress form's neck hides the collar's edge. The sleeves' bottom folds
+   the scan's edge is not the collar's. The sleeves' bottom folds
    and their sewn edges below the cuffs, which the scan loses, are pushed out
    to the scan's extreme beneath them (never in); their top folds are held at
    the scan's ridge. With the scan's dimensions,
@@ -216,18 +216,26 @@ class CorrespondSettings:
     hem_openings: tuple = ("cuff_L", "cuff_R", "underarm_L", "underarm_R")
     hem_weight: float = 1000.0
     #: cm: neckline vertices this close to the back of the neck loop (template
-    #: z) are no landmarks. The dress form's neck stands in the back of the
-    #: collar, so the scan's neckline there is where the collar meets the neck
-    #: (1-3 cm below the collar's edge), not the edge itself. 13 shipped scans:
+    #: z) are no landmarks. Where the collar stands close to the dress form's
+    #: neck the scanner's surface runs on from the collar's edge to the neck
+    #: and the colour cut falls off the edge (on base_9AR the scan's edge lies
+    #: 2-12 mm from the true one at the back). 13 shipped scans, mean / p95,
+    #: dimensions mean / max: 0 (all landmarks) 2.20 / 5.05 mm, 1.13 / 17.0 %
+    #: (the collar band stretches to its edge while the back below stays
+    #: low); 0.75: 2.21 / 5.12, 0.74 / 5.86 %; 1.5: 2.21 / 5.12, 0.74 / 7.15 %;
+    #: 2.5: 2.21 / 5.13, 0.74 / 7.64 %. On the scans made while the neck stood
+    #: through the back of the collar (see :mod:`kimono_pipeline.mannequin`):
     #: 3.32 -> 3.29 mm mean, 7.32 -> 7.24 p95, erihaba -9.1 -> +2.9 %
     neck_back_reach: float = 1.5
-    #: centre back (着丈): the back is smooth and the dress form's neck hides the
-    #: back neckline, so nothing on the surface says where along the back the
-    #: cloth lies: above the ohashori fold the corresponded centre back came out
-    #: 1.8-1.9 cm short on tall_9AT, tall_slim and M_long_arm, its top 1-1.5 cm
-    #: low. With the scan's tailoring dimensions, soft landmark rows (weight
+    #: centre back (着丈): the back is smooth and its neckline no landmark, so
+    #: nothing on the surface says where along the back the cloth lies: above
+    #: the ohashori fold the corresponded centre back came out 1.8-1.9 cm short
+    #: on tall_9AT, tall_slim and M_long_arm, its top 1-1.5 cm low (measured
+    #: while the dress form's neck hid the back of their collars, like the
+    #: figures below; on the scans made since, all five levels: 2.21 -> 2.31 mm
+    #: mean, 5.12 -> 5.51 p95). With the scan's tailoring dimensions, soft landmark rows (weight
     #: ``centre_back_weight``, 0: off) hold the template's 着丈 line above the
-    #: fold, below the collar band (which lies against the dress form's neck),
+    #: fold, below the collar band (the collar's edge is no landmark there),
     #: at the arc lengths that make the whole line 着丈 long
     #: (:meth:`Corresponder._centre_back_targets`; ``centre_back_hidden`` cm of
     #: the skirt's line lie under the fold), in the first ``centre_back_levels``
@@ -1010,8 +1018,8 @@ class Corresponder:
         StWS_cb = None
         if cb_on:
             # the bottom vertex is on the fold (a landmark already); the collar
-            # band at the top lies against the dress form's neck, which the
-            # scan does not show: no row there
+            # band at the top goes with the collar's edge, which is no landmark
+            # at the back: no row there
             band = self.cb_from_top < 0.5 * self.template_dims.get("erihaba", 0.0) + 1e-6
             cb_rows = np.flatnonzero(~band)[1:]
             cb_idx = self.cb_upper[cb_rows]
