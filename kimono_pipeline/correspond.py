@@ -215,6 +215,17 @@ class CorrespondSettings:
     #: 100 or 300 on all seven: 3.40 / 7.46, 3.35 / 7.36)
     hem_openings: tuple = ("cuff_L", "cuff_R", "underarm_L", "underarm_R")
     hem_weight: float = 1000.0
+    #: the collar band's centre back (erihaba's edge set: the collar is a strip
+    #: folded in half, 3 寸 wide in every size) keeps its length too, with the
+    #: hemmed openings' weight (needs the centre back and the template's
+    #: dimensions). Pulled at its top by the neckline and held nowhere along
+    #: the smooth back, it stretched: 13 shipped scans, mean / p95, dimensions
+    #: mean / max: 2.21 / 5.12 mm, 0.74 / 7.15 % -> 2.21 / 5.12 mm, 0.61 /
+    #: 7.50 % (erihaba 5.7 -> 0.04 % on tall_9AT); the fit's leave-one-out
+    #: error 4.01 / 8.82 mm either way, fresh bodies 2.39 / 6.21 -> 2.38 /
+    #: 6.16. With every neckline vertex a landmark (``neck_back_reach`` 0)
+    #: 2.20 / 5.05 mm, 1.13 / 17.0 % -> 2.20 / 5.04 mm, 0.67 / 7.98 %
+    hold_collar_band: bool = True
     #: cm: neckline vertices this close to the back of the neck loop (template
     #: z) are no landmarks. Where the collar stands close to the dress form's
     #: neck the scanner's surface runs on from the collar's edge to the neck
@@ -561,12 +572,17 @@ class Corresponder:
         self.key_depth = r["key_depth"]
 
     def _init_hems(self) -> None:
-        """The edges along :attr:`CorrespondSettings.hem_openings`: ``Dh``
-        ((n, k) signed incidence), ``Lh = Dh Dh^T`` and ``hem_len`` ((k,)
-        template lengths, cm)."""
+        """The edges along :attr:`CorrespondSettings.hem_openings` (and the
+        collar band's centre back, :attr:`CorrespondSettings.hold_collar_band`):
+        ``Dh`` ((n, k) signed incidence), ``Lh = Dh Dh^T`` and ``hem_len``
+        ((k,) template lengths, cm)."""
         loops = [self.openings[n] for n in self.s.hem_openings if n in self.openings]
         i = np.concatenate(loops) if loops else np.zeros(0, np.int64)
         j = np.concatenate([np.roll(L, -1) for L in loops]) if loops else i
+        if self.s.hold_collar_band and len(self.cb_upper) > 1 and "erihaba" in (self.template_dims or {}):
+            # the centre back's top, as long as the folded collar is wide
+            top = self.cb_upper[self.cb_from_top < 0.5 * self.template_dims["erihaba"] + 1e-6]
+            i, j = np.r_[i, top[:-1]], np.r_[j, top[1:]]
         k, n = len(i), len(self.V)
         cols = np.r_[np.arange(k), np.arange(k)]
         self.Dh = sp.csr_matrix((np.r_[np.ones(k), -np.ones(k)], (np.r_[i, j], cols)), shape=(n, k))

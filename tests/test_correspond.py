@@ -113,6 +113,23 @@ def test_centre_back_is_the_two_chains_of_the_kitake_line():
         Corresponder(V, F, fp, names, uv, template_dims=dims, centre_back=E[: len(E) // 3])
 
 
+def test_collar_band_keeps_its_length_as_the_hemmed_openings_do():
+    """The held band is erihaba's edge set, half the collar's width long (the
+    sizing gives every size 3 寸); without the setting only the openings are held."""
+    with np.load(TEMPLATE / "template.npz") as t:
+        V, F, fp, uv = t["V"], t["F"], t["face_part"], t["uv_corners"]
+        names = [str(p) for p in t["part_names"]]
+        E, band, dims = t["edges_kitake"], t["edges_erihaba"], json.loads(str(t["dims_json"]))
+    held = Corresponder(V, F, fp, names, uv, template_dims=dims, centre_back=E)
+    no_band = CorrespondSettings(hold_collar_band=False)
+    off = Corresponder(V, F, fp, names, uv, template_dims=dims, centre_back=E, settings=no_band)
+    extra = np.sort(np.c_[held.hem_ij[0], held.hem_ij[1]][len(off.hem_len) :], axis=1)
+    assert len(held.hem_len) == len(off.hem_len) + len(band)
+    assert {tuple(e) for e in extra} == {tuple(e) for e in np.sort(band, axis=1)}
+    assert held.hem_len[len(off.hem_len) :].sum() == pytest.approx(0.5 * dims["erihaba"], rel=1e-3)
+    assert dims["erihaba"] == pytest.approx(3 * 3.7879, rel=1e-3)  # 3 寸 (kujira-jaku)
+
+
 def test_template_openings_are_the_garment_openings():
     V, F, fp, names, dims = _template()
     op = template_openings(V, F, fp, names)
