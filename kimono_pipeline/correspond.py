@@ -234,8 +234,9 @@ class CorrespondSettings:
     #: dimensions mean / max: 0 (all landmarks) 2.20 / 5.05 mm, 1.13 / 17.0 %
     #: (the collar band stretches to its edge while the back below stays
     #: low); 0.75: 2.21 / 5.12, 0.74 / 5.86 %; 1.5: 2.21 / 5.12, 0.74 / 7.15 %;
-    #: 2.5: 2.21 / 5.13, 0.74 / 7.64 %. On the scans made while the neck stood
-    #: through the back of the collar (see :mod:`kimono_pipeline.mannequin`):
+    #: 2.5: 2.21 / 5.13, 0.74 / 7.64 % (before the collar band was held). On
+    #: the scans made while the neck stood through the back of the collar (see
+    #: :mod:`kimono_pipeline.mannequin`):
     #: 3.32 -> 3.29 mm mean, 7.32 -> 7.24 p95, erihaba -9.1 -> +2.9 %
     neck_back_reach: float = 1.5
     #: centre back (着丈): the back is smooth and its neckline no landmark, so
@@ -243,10 +244,11 @@ class CorrespondSettings:
     #: the ohashori fold the corresponded centre back came out 1.8-1.9 cm short
     #: on tall_9AT, tall_slim and M_long_arm, its top 1-1.5 cm low (measured
     #: while the dress form's neck hid the back of their collars, like the
-    #: figures below; on the scans made since, all five levels: 2.21 -> 2.31 mm
-    #: mean, 5.12 -> 5.51 p95). With the scan's tailoring dimensions, soft landmark rows (weight
-    #: ``centre_back_weight``, 0: off) hold the template's 着丈 line above the
-    #: fold, below the collar band (the collar's edge is no landmark there),
+    #: figures below; on the scans made since, all five levels: 2.21 -> 2.31
+    #: mm mean, 5.12 -> 5.51 p95). With the scan's tailoring dimensions, soft
+    #: landmark rows (weight ``centre_back_weight``, 0: off) hold the
+    #: template's 着丈 line above the fold, below the collar band (the collar's
+    #: edge is no landmark there),
     #: at the arc lengths that make the whole line 着丈 long
     #: (:meth:`Corresponder._centre_back_targets`; ``centre_back_hidden`` cm of
     #: the skirt's line lie under the fold), in the first ``centre_back_levels``

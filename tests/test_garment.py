@@ -64,8 +64,9 @@ def test_cloth_barely_stretches_and_no_uv_flips(seven_kimono, i):
 @pytest.mark.parametrize("i", range(7))
 def test_the_dress_form_never_cuts_into_the_garment(seven_kimono, i):
     """The scanner's mannequin (neck stub, hands, stand) stays outside the cloth:
-    with the neck at the side seams' depth, the back of the collar lay up to 3 cm
-    inside it on the low-衣紋 bodies (148, 166 and 168 cm here)."""
+    with the neck at the side seams' depth, the back of the collar lay 0.9-2.9 cm
+    inside it on all seven (2.9 and 2.6 cm on the 166 and 168 cm bodies, whose
+    collars are pulled back least)."""
     import trimesh
 
     from kimono_pipeline.mannequin import NECK_GAP, build_mannequin
