@@ -582,8 +582,7 @@ class Corresponder:
         i = np.concatenate(loops) if loops else np.zeros(0, np.int64)
         j = np.concatenate([np.roll(L, -1) for L in loops]) if loops else i
         if self.s.hold_collar_band and len(self.cb_upper) > 1 and "erihaba" in (self.template_dims or {}):
-            # the centre back's top, as long as the folded collar is wide
-            top = self.cb_upper[self.cb_from_top < 0.5 * self.template_dims["erihaba"] + 1e-6]
+            top = self.cb_upper[self.cb_band]
             i, j = np.r_[i, top[:-1]], np.r_[j, top[1:]]
         k, n = len(i), len(self.V)
         cols = np.r_[np.arange(k), np.arange(k)]
@@ -671,8 +670,11 @@ class Corresponder:
     def _init_centre_back(self, edges) -> None:
         """The 着丈 line ``edges`` ((k, 2) int, two chains: the skirt's and the
         upper body's): ``cb_upper`` the upper chain's vertices from the fold
-        up, ``cb_lower`` the skirt's from the hem up (empty without edges)."""
+        up, ``cb_lower`` the skirt's from the hem up (empty without edges),
+        ``cb_band`` which of ``cb_upper`` lie in the collar band (erihaba / 2
+        from the top)."""
         self.cb_upper = self.cb_lower = np.zeros(0, np.int64)
+        self.cb_band = np.zeros(0, bool)
         if edges is None or not len(edges):
             return
         chains = _chains(np.asarray(edges, np.int64))
@@ -683,6 +685,7 @@ class Corresponder:
         self.cb_lower, self.cb_upper = lower, upper
         seg = np.linalg.norm(np.diff(self.V[upper], axis=0), axis=1)
         self.cb_from_top = np.concatenate([np.cumsum(seg[::-1])[::-1], [0.0]])
+        self.cb_band = self.cb_from_top < 0.5 * (self.template_dims or {}).get("erihaba", 0.0) + 1e-6
         # the skirt's top, under the fold: no scan point sees it
         hidden = self.V[lower, 1] > self.V[upper[0], 1] - self.s.centre_back_hidden
         self.cb_seen = int(np.argmax(hidden)) - 1 if hidden.any() else len(lower) - 1
@@ -1038,8 +1041,7 @@ class Corresponder:
             # the bottom vertex is on the fold (a landmark already); the collar
             # band at the top goes with the collar's edge, which is no landmark
             # at the back: no row there
-            band = self.cb_from_top < 0.5 * self.template_dims.get("erihaba", 0.0) + 1e-6
-            cb_rows = np.flatnonzero(~band)[1:]
+            cb_rows = np.flatnonzero(~self.cb_band)[1:]
             cb_idx = self.cb_upper[cb_rows]
             k = len(cb_idx)
             S1 = sp.csr_matrix((np.ones(k), (np.arange(k), cb_idx)), shape=(k, n))

@@ -80,17 +80,16 @@ def build_mannequin(
     """
     neck = body.get("neck") or 33.0
     r_n = neck / (2 * np.pi)
-    x_s, z_s = info["side_seam_xz"]
     y_base = info["y_top"] - NECK_DROP
-    z_s = z_s + NECK_FORWARD
+    z_neck = info["side_seam_xz"][1] + NECK_FORWARD
     if V is not None:
-        z_s = neck_axis_z(V, radius=r_n, y_base=y_base, z_start=z_s)
+        z_neck = neck_axis_z(V, radius=r_n, y_base=y_base, z_start=z_neck)
     parts = []
     stub = trimesh.creation.capsule(height=NECK_LENGTH, radius=r_n, count=[24, 12])
     stub.apply_translation([0.0, 0.0, NECK_LENGTH / 2])  # capsule along +z from its base
     R = trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0])
     stub.apply_transform(R)
-    stub.apply_translation([0.0, y_base, z_s])
+    stub.apply_translation([0.0, y_base, z_neck])
     parts.append((stub, SKIN))
     S = np.array(info["shoulder_S"])
     A = np.array(info["arm_dir"])
