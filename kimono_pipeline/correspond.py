@@ -30,7 +30,8 @@ any closest-point method), so the garment's own openings anchor it:
    point-to-plane, rejected when far, when the normals disagree or when they
    fall on the scan's border; a scan -> template pull moves template edges out
    to where the scan continues. The opening loops are soft landmarks (closest
-   point on their labelled scan boundary), except where the opening is
+   point on their labelled scan boundary, moved out along the scan by the
+   margin a scanned open edge falls short of the cloth's), except where the opening is
    narrower than the scanner resolves and at the back of the neckline, where
    the scan's edge is not the collar's. The sleeves' bottom folds
    and their sewn edges below the cuffs, which the scan loses, are pushed out
@@ -156,6 +157,16 @@ class CorrespondSettings:
     #: and scale_range (0.85, 1.2): 3.65 -> 3.60 mm mean, 8.18 -> 8.06 p95)
     opening_scale_range: tuple = (1.0, 1.0)
     loop_smoothing: float = 0.5  # cm, Gaussian along a scan loop
+    #: cm: a scan's open edge ends short of the cloth's edge (the reconstruction
+    #: is trimmed back to its samples, which thin out where the cloth turns away
+    #: at its edge), so the openings' landmarks lie this far out from it along
+    #: the scan. On base_9AR, its truth the template, the true hem lies 1.3 mm
+    #: below the scan's edge and the ohashori fold's edge 1.7 mm, and the whole
+    #: skirt came out 1.2-1.4 mm high in every scan. 13 shipped scans, mean
+    #: (worst scan) / p95 correspondence error: 0 -> 0.05, 0.1, 0.15, 0.2:
+    #: 2.21 (3.04) / 5.12 -> 2.08 (2.91) / 5.07, 2.01 (2.72) / 5.07, 2.01 (2.73)
+    #: / 5.07, 2.11 (2.88) / 5.11 mm
+    boundary_margin: float = 0.1
     affine_iterations: int = 10
     min_hole_length: float = 5.0  # cm: shorter scan boundary loops are ignored
     #: cm, per labelling round (body openings; all; all again): scan boundary
@@ -380,14 +391,28 @@ def loop_gaps(P: np.ndarray, *, window: float = 1.0, step: float = 0.1) -> np.nd
     return D.min(axis=1)
 
 
-def scan_boundary_segments(V: np.ndarray, F: np.ndarray, *, min_length: float, sigma: float):
+def scan_boundary_segments(V: np.ndarray, F: np.ndarray, *, min_length: float, sigma: float, margin=0.0):
     """Segments ``(a, b)`` ((s, 3) each) of the scan's boundary loops at least
-    ``min_length`` long, each loop smoothed (:func:`smooth_loop`)."""
+    ``min_length`` long, each loop smoothed (:func:`smooth_loop`) and moved
+    ``margin`` (cm) outward: across the loop, in the scan's tangent plane, away
+    from the scanned surface."""
     A, B = [], []
+    if margin:
+        N = vertex_normals(V, F)
+        face_of = np.zeros(len(V), dtype=np.int64)
+        face_of[F.ravel()] = np.repeat(np.arange(len(F)), 3)  # one face at each vertex
+        inward = V[F].mean(axis=1)[face_of] - V  # (n, 3): into the surface at a boundary vertex
     for L in boundary_loops(F):
         P = V[L]
         if loop_length(P) >= min_length:
             P = smooth_loop(P, sigma)
+            if margin:
+                out = np.cross(np.roll(P, -1, axis=0) - np.roll(P, 1, axis=0), N[L])
+                out /= np.maximum(np.linalg.norm(out, axis=1, keepdims=True), 1e-12)
+                # the loop's direction fixes the side; the whole loop votes on it
+                if np.einsum("ij,ij->", out, inward[L]) > 0:
+                    out = -out
+                P = P + margin * out
             A.append(P)
             B.append(np.roll(P, -1, axis=0))
     if not A:
@@ -961,7 +986,9 @@ class Corresponder:
         floor = self.V[:, 1].min()
         X = self.V.copy()
         X[:, 1] = floor + (X[:, 1] - floor) * (V[:, 1].max() - floor) / (self.V[:, 1].max() - floor)
-        seg_a, seg_b = scan_boundary_segments(V, F, min_length=s.min_hole_length, sigma=s.loop_smoothing)
+        seg_a, seg_b = scan_boundary_segments(
+            V, F, min_length=s.min_hole_length, sigma=s.loop_smoothing, margin=s.boundary_margin
+        )
         wanted = [n for n in s.landmark_openings if n in self.openings]
         A_all = np.c_[self.V, np.ones(len(self.V))]
         # label the scan boundary by the nearest opening, fit an affine to the

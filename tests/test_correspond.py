@@ -26,6 +26,7 @@ from kimono_pipeline.correspond import (
     closest_on_segments,
     loop_gaps,
     run,
+    scan_boundary_segments,
     smooth_loop,
     template_openings,
 )
@@ -59,6 +60,21 @@ def test_loop_smoothing_shrinks_a_circle_as_a_gaussian_does():
     got = np.linalg.norm(smooth_loop(P, sigma)[:, :2], axis=1)
     # a Gaussian of sigma (arc length) on a circle scales the radius by exp(-sigma^2 / 2r^2)
     np.testing.assert_allclose(got, r * np.exp(-(sigma**2) / (2 * r**2)), rtol=1e-4)
+
+
+def test_scan_edges_move_out_along_the_surface_by_the_margin():
+    # an open tube (a sleeve): r 5 cm, ends at y = 0 and 10; both ends move out along the axis
+    a, y = np.meshgrid(np.linspace(0, 2 * np.pi, 120, endpoint=False), np.linspace(0.0, 10.0, 41))
+    V = np.c_[5 * np.cos(a).ravel(), y.ravel(), 5 * np.sin(a).ravel()]
+    i, j = np.meshgrid(np.arange(40), np.arange(120), indexing="ij")
+    q0, q1 = (i * 120 + j).ravel(), (i * 120 + (j + 1) % 120).ravel()
+    F = np.r_[np.c_[q0, q1, q1 + 120], np.c_[q0, q1 + 120, q0 + 120]]
+    for F_ in (F, F[:, ::-1]):  # either orientation of the faces
+        A, _ = scan_boundary_segments(V, F_, min_length=1.0, sigma=1e-3, margin=0.1)
+        assert np.sort(np.unique(np.round(A[:, 1], 9))) == pytest.approx([-0.1, 10.1], abs=1e-9)
+        np.testing.assert_allclose(np.hypot(A[:, 0], A[:, 2]), 5.0, atol=1e-9)
+        A0, _ = scan_boundary_segments(V, F_, min_length=1.0, sigma=1e-3)
+        assert np.sort(np.unique(np.round(A0[:, 1], 9))) == pytest.approx([0.0, 10.0], abs=1e-9)
 
 
 def test_polar_rotations_equal_the_svd_ones():
@@ -147,32 +163,35 @@ def test_template_openings_are_the_garment_openings():
 @pytest.mark.parametrize(
     ("scan_id", "mean_mm", "p95_mm", "sleeve_dy_mm", "centre_back_mm", "surface_cm"),
     [
-        ("L_11AR", 1.9, 3.3, 1.0, 2.0, 0.065),
-        ("S_7AR", 2.0, 5.4, 1.0, 4.5, 0.08),
+        ("L_11AR", 1.5, 3.1, 1.0, 2.0, 0.065),
+        ("S_7AR", 1.7, 4.5, 1.0, 3.5, 0.08),
         ("M_long_arm", 2.8, 6.9, 3.2, 7.5, 0.065),
-        ("tall_9AT", 3.2, 7.6, 2.5, 8.5, 0.095),
-        ("petite_7AP", 2.4, 5.5, 1.0, 4.0, 0.08),
+        ("tall_9AT", 3.0, 7.6, 2.5, 8.5, 0.095),
+        ("petite_7AP", 2.1, 5.4, 1.0, 3.3, 0.08),
     ],
 )
 def test_correspondence_error_against_truth(
     tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm, centre_back_mm, surface_cm
 ):
-    # measured (benchmarks/correspond_report.py) on the scans with the dress form's neck out of the
-    # collar: L_11AR 1.52 / 2.99 mm, S_7AR 1.64 / 4.45, M_long_arm 2.57 / 6.24, tall_9AT 2.94 / 7.16,
-    # petite_7AP 2.08 / 5.04; sleeves 0.1, 0.4, 2.3, 1.5, 0.7 mm high or low; centre back 1.2, 3.2, 6.1,
-    # 7.0, 3.0 mm; surface distance 0.052, 0.069, 0.053, 0.087, 0.069 cm (tall_9AT 0.077 on the earlier
-    # scan, when one bound of 0.08 held all five). On the earlier scans: L_11AR 1.58 / 2.90 mm, S_7AR 1.75
-    # / 4.61 mm, M_long_arm 2.54 / 6.54 mm, tall_9AT 2.97 / 7.07, petite_7AP 2.27 / 5.02; without the
-    # sleeves' sewn edges below the cuffs 1.61 / 2.95, 1.72 / 4.60, 2.57 / 6.56, 3.08 / 7.20, 2.21 / 4.98;
-    # with a tangential pull of 0.2 1.62 / 2.97, 1.72 / 4.69, 2.71 / 6.75, 3.14 / 7.24, 2.21 / 5.03
-    # (centre back 3.2, sleeves 0.1); without the key rows petite_7AP 3.32 / 9.56 (its back 9 mm low at
-    # the 身八つ口), with the upper body's alone 2.99 / 7.50, the others the same within 0.01; without the
-    # centre back's length 1.67 / 3.00, 1.78 / 4.89, 2.74 / 7.13 and 3.44 / 9.67 (the centre back above
-    # the fold, mean error 1.1, 3.6, 6.3 and 7.1 mm, was 1.4, 4.0, 8.7 and 11.7); without the sleeves' top
-    # fold (and the centre back) 1.66 / 3.00, 1.87 / 4.98 and 3.32 / 7.52 (M_long_arm's sleeves 4.8 mm too
-    # high, now 2.7); with a per-face scale of 0.85-1.2 and without the sizing's stretch 1.87 / 3.56, 2.32
-    # / 6.24 and 4.63 / 8.60; before the cuffs and underarm openings kept their length 2.14 / 4.09, 2.60 /
-    # 7.47 and 5.06 / 10.75
+    # measured (benchmarks/correspond_report.py) with the openings' landmarks 1 mm out from the scan's edge
+    # (boundary_margin): L_11AR 1.24 / 2.79 mm, S_7AR 1.36 / 4.09, M_long_arm 2.52 / 6.33, tall_9AT 2.72 /
+    # 7.52, petite_7AP 1.83 / 5.01; sleeves 0.0, 0.4, 2.2, 1.4, 0.9 mm high or low; centre back 1.2, 2.8, 6.2,
+    # 7.4, 2.6 mm; surface distance 0.053, 0.069, 0.054, 0.088, 0.069 cm.
+    # At the scan's edge, on the scans with the dress form's neck out of the collar: L_11AR 1.52 / 2.99 mm,
+    # S_7AR 1.64 / 4.45, M_long_arm 2.57 / 6.24, tall_9AT 2.94 / 7.16, petite_7AP 2.08 / 5.04; sleeves 0.1,
+    # 0.4, 2.3, 1.5, 0.7 mm high or low; centre back 1.2, 3.2, 6.1, 7.0, 3.0 mm; surface distance 0.052,
+    # 0.069, 0.053, 0.087, 0.069 cm (tall_9AT 0.077 on the earlier scan, when one bound of 0.08 held all
+    # five). On the earlier scans: L_11AR 1.58 / 2.90 mm, S_7AR 1.75 / 4.61 mm, M_long_arm 2.54 / 6.54 mm,
+    # tall_9AT 2.97 / 7.07, petite_7AP 2.27 / 5.02; without the sleeves' sewn edges below the cuffs 1.61 /
+    # 2.95, 1.72 / 4.60, 2.57 / 6.56, 3.08 / 7.20, 2.21 / 4.98; with a tangential pull of 0.2 1.62 / 2.97,
+    # 1.72 / 4.69, 2.71 / 6.75, 3.14 / 7.24, 2.21 / 5.03 (centre back 3.2, sleeves 0.1); without the key rows
+    # petite_7AP 3.32 / 9.56 (its back 9 mm low at the 身八つ口), with the upper body's alone 2.99 / 7.50, the
+    # others the same within 0.01; without the centre back's length 1.67 / 3.00, 1.78 / 4.89, 2.74 / 7.13 and
+    # 3.44 / 9.67 (the centre back above the fold, mean error 1.1, 3.6, 6.3 and 7.1 mm, was 1.4, 4.0, 8.7 and
+    # 11.7); without the sleeves' top fold (and the centre back) 1.66 / 3.00, 1.87 / 4.98 and 3.32 / 7.52
+    # (M_long_arm's sleeves 4.8 mm too high, now 2.7); with a per-face scale of 0.85-1.2 and without the
+    # sizing's stretch 1.87 / 3.56, 2.32 / 6.24 and 4.63 / 8.60; before the cuffs and underarm openings kept
+    # their length 2.14 / 4.09, 2.60 / 7.47 and 5.06 / 10.75
     d = RAW / scan_id
     clean(d, tmp_path / "c.ply", tmp_path / "c.json")
     rfig = register(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")

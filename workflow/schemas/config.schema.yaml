@@ -45,6 +45,7 @@ properties:
         items: {enum: [hem, fold, neck, cuff_L, cuff_R, underarm_L, underarm_R]}
         contains: {const: hem}
       max_surface_distance: {type: number, exclusiveMinimum: 0}
+      boundary_margin: {type: number, minimum: 0}
       sized_stretch: {type: boolean}
     additionalProperties: false
   parts:
