@@ -74,17 +74,20 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True, help="writes clean.ply/.json and registered.ply, register.json")
 
     sized = "the sizing of its meta.yaml's body_cm gives the pieces' stretch"
+    defaults = "default: the standard sizing and the package's settings, which config.yaml repeats"
     p = sub.add_parser("correspond-scan", help="template deformed onto a registered scan (cm)")
     p.add_argument("--registered", required=True, help="registered scan PLY (cm, template frame)")
     p.add_argument("--scan", help=f"the scan directory it came from: {sized} (default: measured on the fit)")
     p.add_argument("--template", default="raw_scans/template")
-    p.add_argument("--config", help="config.yaml whose sizing: is used (default: the standard sizing)")
+    p.add_argument("--config", help=f"config.yaml whose sizing: and correspond: are used ({defaults})")
     p.add_argument("--out", required=True, help="writes corresponded.ply and correspond.json")
 
     p = sub.add_parser("process-scan", help="clean, register and correspond one scan directory")
     p.add_argument("--scan", required=True, help=f"scan directory (scan.ply, meta.yaml); {sized}")
     p.add_argument("--template", default="raw_scans/template")
-    p.add_argument("--config", help="config.yaml whose sizing: is used (default: the standard sizing)")
+    p.add_argument(
+        "--config", help=f"config.yaml whose sizing:, clean:, register: and correspond: are used ({defaults})"
+    )
     p.add_argument(
         "--out",
         required=True,
@@ -297,9 +300,11 @@ def _dispatch(a) -> int:
         from .sizing import body_dimensions, sizing_options
 
         body = meta_body(a.scan) if a.scan else None
-        sizing = {}
-        if a.config:
-            sizing = sizing_options(load_config(a.config)["sizing"])
+        sizing, stage = {}, {"clean": {}, "register": {}, "correspond": {}}
+        if a.config:  # the workflow's settings; without, the package's defaults (config.yaml repeats them)
+            cfg = load_config(a.config)
+            sizing = sizing_options(cfg["sizing"])
+            stage.update({k: dict(cfg[k]) for k in stage if cfg.get(k)})
         if body is not None:
             try:
                 body_dimensions(body, **sizing)
@@ -316,9 +321,16 @@ def _dispatch(a) -> int:
                 from .register import run as run_register
 
                 log.info("process-scan: 1/3 clean %s", a.scan)
-                run_clean(a.scan, out / "clean.ply", out / "clean.json")
+                run_clean(a.scan, out / "clean.ply", out / "clean.json", **stage["clean"])
                 log.info("process-scan: 2/3 register")
-                run_register(a.scan, a.template, registered, out / "register.json", ply=out / "clean.ply")
+                run_register(
+                    a.scan,
+                    a.template,
+                    registered,
+                    out / "register.json",
+                    ply=out / "clean.ply",
+                    **stage["register"],
+                )
                 log.info("process-scan: 3/3 correspond")
             fig = run_correspond(
                 registered,
@@ -327,6 +339,7 @@ def _dispatch(a) -> int:
                 out / "correspond.json",
                 body=body,
                 sizing=sizing,
+                **stage["correspond"],
             )
         print(json.dumps({k: fig[k] for k in ("surface_distance_cm", "openings_used", "sized_stretch")}))
         return 0

@@ -391,7 +391,9 @@ def loop_gaps(P: np.ndarray, *, window: float = 1.0, step: float = 0.1) -> np.nd
     return D.min(axis=1)
 
 
-def scan_boundary_segments(V: np.ndarray, F: np.ndarray, *, min_length: float, sigma: float, margin=0.0):
+def scan_boundary_segments(
+    V: np.ndarray, F: np.ndarray, *, min_length: float, sigma: float, margin: float = 0.0
+):
     """Segments ``(a, b)`` ((s, 3) each) of the scan's boundary loops at least
     ``min_length`` long, each loop smoothed (:func:`smooth_loop`) and moved
     ``margin`` (cm) outward: across the loop, in the scan's tangent plane, away

@@ -300,6 +300,24 @@ def test_cli_process_scan_fails_cleanly_without_meta(tmp_path):
     assert not (tmp_path / "o" / "corresponded.ply").exists()
 
 
+def test_cli_process_scan_takes_the_stages_settings_from_the_config(tmp_path):
+    # what the workflow's rules pass: a bound on the fit's distance the shipped scan cannot meet
+    import yaml
+
+    cfg = yaml.safe_load(Path("config.yaml").read_text())
+    cfg["correspond"]["max_surface_distance"] = 0.001
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(cfg, allow_unicode=True))
+    cmd = [sys.executable, "-m", "kimono_pipeline.cli", "process-scan", "--scan", str(RAW / "S_7AR")]
+    p = subprocess.run(
+        [*cmd, "--config", str(tmp_path / "config.yaml"), "--out", str(tmp_path / "o")],
+        capture_output=True,
+        text=True,
+    )
+    assert p.returncode == 2
+    assert "(at most 0.001 cm)" in p.stderr.strip().splitlines()[-1] and "Traceback" not in p.stderr
+    assert not (tmp_path / "o").exists()
+
+
 def _holes(V, F, C, rng):
     """10 % more of the surface cut away, as 4 cm discs (scan mm)."""
     area = trimesh.Trimesh(V, F, process=False).area_faces
