@@ -392,15 +392,16 @@ def loop_gaps(P: np.ndarray, *, window: float = 1.0, step: float = 0.1) -> np.nd
 
 
 def scan_boundary_segments(
-    V: np.ndarray, F: np.ndarray, *, min_length: float, sigma: float, margin: float = 0.0
+    V: np.ndarray, F: np.ndarray, *, min_length: float, sigma: float, margin: float = 0.0, normals=None
 ):
     """Segments ``(a, b)`` ((s, 3) each) of the scan's boundary loops at least
     ``min_length`` long, each loop smoothed (:func:`smooth_loop`) and moved
     ``margin`` (cm) outward: across the loop, in the scan's tangent plane, away
-    from the scanned surface."""
+    from the scanned surface. ``normals``: the scan's (k, 3) vertex normals, when
+    the caller has them (:func:`vertex_normals` otherwise)."""
     A, B = [], []
     if margin:
-        N = vertex_normals(V, F)
+        N = vertex_normals(V, F) if normals is None else normals
         face_of = np.zeros(len(V), dtype=np.int64)
         face_of[F.ravel()] = np.repeat(np.arange(len(F)), 3)  # one face at each vertex
         inward = V[F].mean(axis=1)[face_of] - V  # (n, 3): into the surface at a boundary vertex
@@ -988,8 +989,14 @@ class Corresponder:
         floor = self.V[:, 1].min()
         X = self.V.copy()
         X[:, 1] = floor + (X[:, 1] - floor) * (V[:, 1].max() - floor) / (self.V[:, 1].max() - floor)
+        scan_P, scan_N = V, vertex_normals(V, F)
         seg_a, seg_b = scan_boundary_segments(
-            V, F, min_length=s.min_hole_length, sigma=s.loop_smoothing, margin=s.boundary_margin
+            V,
+            F,
+            min_length=s.min_hole_length,
+            sigma=s.loop_smoothing,
+            margin=s.boundary_margin,
+            normals=scan_N,
         )
         wanted = [n for n in s.landmark_openings if n in self.openings]
         A_all = np.c_[self.V, np.ones(len(self.V))]
@@ -1041,7 +1048,6 @@ class Corresponder:
 
         scene = o3d.t.geometry.RaycastingScene()
         scene.add_triangles(o3d.core.Tensor(V.astype(np.float32)), o3d.core.Tensor(F.astype(np.uint32)))
-        scan_P, scan_N = V, vertex_normals(V, F)
         # every k-th scan vertex for the scan -> template pull (about one per
         # template vertex area is enough; ordered, so deterministic)
         step = max(1, len(scan_P) // (s.coverage_samples_per_vertex * len(self.V)))
