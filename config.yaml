@@ -88,6 +88,14 @@ fit:
 # is run beside it for metrics.json. render_texture: headless images of both.
 texture:
   method: global
+  # then the fitted mesh and that UV relaxed toward cloth, which barely stretches
+  # (kimono_pipeline/cloth.py): pull toward the fit per cm^2 of cloth (the collar's
+  # pinned charts: pinned_pull), rounds of a 3D and a UV step, iterations each, and
+  # how firmly the pinned charts keep their layout. 13 scans left out and 3 fresh
+  # bodies (benchmarks/texture_report.py): warp/weft p95 1.1-1.9 %; 10 rounds gave
+  # 0.1 % less in 1.25x the time; the collar held and pulled as the rest left
+  # short_wide at 2.2 %, held at 0.001 its UV error rose to 0.51 cm mean.
+  cloth: {enabled: true, pull: 0.003, pinned_pull: 0.0003, rounds: 8, iterations: 2, pinned_weight: 0.01}
   pattern: asanoha          # check | yagasuri | asanoha | seigaiha
   px_per_cm: 40             # of the PNG repeat (bolt.png)
   render_px_per_cm: 3

@@ -133,7 +133,9 @@ def main(argv=None) -> int:
     p.add_argument("--library", default="results/library/library.npz")
     _body_args(p)
     p.add_argument(
-        "--config", default="config.yaml", help="its template, texture and sizing settings are used"
+        "--config",
+        default="config.yaml",
+        help="its template, texture, sizing, parts and fit settings are used",
     )
     p.add_argument("--out", required=True)
 
@@ -142,6 +144,9 @@ def main(argv=None) -> int:
     )
     p.add_argument("--fitted", required=True, help="kimono.ply of `fit`")
     p.add_argument("--uv", required=True, help="uv_corners.npy of `correct-texture`")
+    p.add_argument(
+        "--corrected", default=None, help="kimono.ply of `correct-texture` (the mesh its UV is for)"
+    )
     p.add_argument("--library", default="results/library/library.npz")
     p.add_argument("--config", default="config.yaml")
     p.add_argument("--out", required=True)
@@ -371,8 +376,10 @@ def _dispatch(a) -> int:
                 a.out,
                 texture=cfg["texture"],
                 sizing=cfg["sizing"],
+                parts=cfg["parts"],
+                fit=cfg["fit"],
             )
-            print(json.dumps({k: fig[k] for k in ("before", "global", "local", "ms")}))
+            print(json.dumps({k: fig[k] for k in ("before", "global", "local", "cloth", "ms") if k in fig}))
         else:
             from .render import run as run_render
 
@@ -384,6 +391,7 @@ def _dispatch(a) -> int:
                 a.out,
                 px_per_cm=tx["render_px_per_cm"],
                 patterns=tx["render_patterns"],
+                corrected_ply=a.corrected,
             )
             print(json.dumps(names))
         return 0

@@ -146,9 +146,11 @@ def bolt_layout(F, uv_corners, patterns, *, bolt_width: float, length: float, px
     return out
 
 
-def run(fitted_ply, uv_npy, library_npz, out_dir, *, px_per_cm: float, patterns) -> list:
-    """Stage ``render_texture``: front and back, before (the library's UV) and after
-    (the corrected UV), for every pattern; and the parts laid on the bolt.
+def run(fitted_ply, uv_npy, library_npz, out_dir, *, px_per_cm: float, patterns, corrected_ply=None) -> list:
+    """Stage ``render_texture``: front and back, before (the fitted mesh, the
+    library's UV) and after (the corrected UV, on ``corrected_ply`` when the
+    texture stage relaxed the mesh toward cloth), for every pattern; and the
+    parts laid on the bolt.
 
     Writes ``<pattern>_<before|after>_<front|back>.png`` and
     ``bolt_<pattern>_<before|after>.png`` (the bolt's length left to right) into
@@ -168,14 +170,20 @@ def run(fitted_ply, uv_npy, library_npz, out_dir, *, px_per_cm: float, patterns)
     after = np.load(uv_npy)
     if after.shape != lib["uv_corners"].shape:
         raise ValueError(f"{uv_npy}: expected UV of shape {lib['uv_corners'].shape}, got {after.shape}")
+    V_after = V
+    if corrected_ply is not None:
+        _, V_after, F_after = load_ply(corrected_ply)
+        if not np.array_equal(F_after, F):
+            raise ValueError(f"{corrected_ply}: not the faces of {fitted_ply}")
     images, scale = {}, {}
     uv_sets = {"before": lib["uv_corners"], "after": after}
     for view in ("front", "back"):
-        for (when, pattern), im in render_all(
-            V, F, uv_sets, patterns, view=view, px_per_cm=px_per_cm
-        ).items():
-            images[f"{pattern}_{when}_{view}.png"] = im
-            scale[f"{pattern}_{when}_{view}.png"] = px_per_cm
+        for when, uv in uv_sets.items():
+            for (_, pattern), im in render_all(
+                V if when == "before" else V_after, F, {when: uv}, patterns, view=view, px_per_cm=px_per_cm
+            ).items():
+                images[f"{pattern}_{when}_{view}.png"] = im
+                scale[f"{pattern}_{when}_{view}.png"] = px_per_cm
     for when, uv in uv_sets.items():
         width, length = float(np.ceil(uv[..., 0].max() + 1.0)), float(np.ceil(uv[..., 1].max() + 2.0))
         layouts = bolt_layout(F, uv, patterns, bolt_width=width, length=length, px_per_cm=LAYOUT_PX)

@@ -196,21 +196,31 @@ def body_section(name: str, fit_json, metrics_json, render_dir) -> str:
         + f"; dihedral change at the seams p95 {fit['crease']['seam_p95_deg']:.1f} deg.</p>",
         "<h3>Texture: bolt grain on the cloth</h3>",
     ]
-    states = [s for s in ("before", "global", "local") if s in met]
+    states = [s for s in ("before", "global", "local", "cloth") if s in met]
+    written = met.get("written", met.get("method"))
+
+    def label(state: str) -> str:
+        text = f"cloth ({met['cloth']['from']} relaxed)" if state == "cloth" else state
+        return html.escape(text + (" (written)" if state == written else ""))
+
     keys = ["stretch_dev_p95", "shear_deg_p95", "flipped", "ohashori_jump_cm"]
     parts.append(
         _table(
             ["UVs", "warp/weft |s-1| p95", "shear p95 (deg)", "flipped triangles", "ohashori jump (cm)"],
-            [
-                [html.escape(s + (" (written)" if s == met.get("method") else ""))]
-                + [_fmt(met[s][k]) for k in keys]
-                for s in states
-            ],
+            [[label(s)] + [_fmt(met[s][k]) for k in keys] for s in states],
         )
     )
+    relaxed = ""
+    if "cloth" in met:
+        c = met["cloth"]
+        relaxed = (
+            f" Relaxed toward cloth, the vertices moved {10 * c['moved_mean_cm']:.2f} mm on average"
+            f" (max {10 * c['moved_max_cm']:.1f} mm) from the fit, every dimension within"
+            f" {100 * c['dimension_rel_error_max']:.4f} % of its target."
+        )
     parts.append(
         f"<p>pattern {html.escape(str(met.get('pattern')))}, ohashori jump to reach "
-        f"{_fmt(met.get('ohashori_target_cm'), 2)} cm (mitake − kitake).</p>"
+        f"{_fmt(met.get('ohashori_target_cm'), 2)} cm (mitake − kitake).{relaxed}</p>"
     )
     render_dir = Path(render_dir)
     parts.append('<div class="imgs">')

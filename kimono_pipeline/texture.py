@@ -516,21 +516,44 @@ def ohashori_jump(uv_corners, F, piece, probes: dict) -> float:
 
 
 def run(
-    fitted_ply, library_npz, template_dir, body: dict, out_dir, *, texture: dict, sizing: dict | None = None
+    fitted_ply,
+    library_npz,
+    template_dir,
+    body: dict,
+    out_dir,
+    *,
+    texture: dict,
+    sizing: dict | None = None,
+    parts: dict | None = None,
+    fit: dict | None = None,
 ):
     """Stage ``correct_texture``: a fitted kimono -> corrected bolt UV, textured OBJ+MTL+PNG and glb.
 
     Writes ``kimono.obj``, ``kimono.mtl``, ``bolt.png`` (the bolt at
-    ``texture.px_per_cm``), ``kimono.glb``, ``uv_corners.npy`` ((m, 3, 2) float,
-    bolt cm, the template's face order) and ``metrics.json`` (both methods'
-    figures; ``texture.method`` picks the one written).
+    ``texture.px_per_cm``), ``kimono.glb``, ``kimono.ply`` (the vertices written,
+    cm), ``uv_corners.npy`` ((m, 3, 2) float, bolt cm, the template's face order)
+    and ``metrics.json`` (both methods' figures; ``texture.method`` picks the
+    one written). With ``texture.cloth.enabled`` the fitted mesh and that UV are
+    then relaxed toward cloth (:mod:`kimono_pipeline.cloth`), every tailoring
+    dimension held by the fit's correction (config ``parts`` and ``fit``
+    build it), and the relaxed mesh and UV are written (``metrics.json``
+    ``cloth``).
     """
     import time  # noqa: PLC0415
     from pathlib import Path  # noqa: PLC0415
 
     from .fit import load_library  # noqa: PLC0415
     from .gltf import glb_bytes  # noqa: PLC0415
-    from .io import load_template, round_floats, write_bytes, write_json, write_npy, write_obj, write_text  # noqa: PLC0415  # noqa: PLC0415
+    from .io import (  # noqa: PLC0415
+        load_template,
+        round_floats,
+        write_bytes,
+        write_json,
+        write_npy,
+        write_obj,
+        write_ply,
+        write_text,
+    )
     from .manifest import load_ply  # noqa: PLC0415
     from .measure import grain_report  # noqa: PLC0415
     from .sizing import tailoring_dimensions  # noqa: PLC0415
@@ -540,6 +563,12 @@ def run(
         raise TextureError(f"texture.method: expected one of {list(METHODS)}, got {method!r}")
     if pattern not in PATTERNS:
         raise TextureError(f"texture.pattern: expected one of {list(PATTERNS)}, got {pattern!r}")
+    cloth = dict(texture.get("cloth") or {})
+    if cloth.get("enabled") and (parts is None or fit is None):
+        raise TextureError(
+            "texture.cloth.enabled: the relaxation holds the dimensions with the fit's correction;"
+            " pass the config's parts and fit"
+        )
     lib = load_library(library_npz)
     t = load_template(template_dir)
     _, V, F = load_ply(fitted_ply, TextureError)
@@ -571,6 +600,37 @@ def run(
         fig[name] = rep
         timing[name] = ms
     uv = results[method][0]
+    fig["written"] = method
+    if cloth.get("enabled"):
+        from .cloth import SETTINGS as CLOTH_SETTINGS  # noqa: PLC0415
+        from .cloth import ClothRelaxer  # noqa: PLC0415
+        from .fit import Fitter, settings_from_config  # noqa: PLC0415
+        from .measure import dimensions  # noqa: PLC0415
+
+        fitter = Fitter(
+            lib, {p: parts[p]["measurements"] for p in parts}, settings_from_config(fit), sizing=sizing
+        )
+        target = np.array([dims[d] for d in fitter.dim_names])
+        relaxer = ClothRelaxer(
+            corrector,
+            lib["base_V"],
+            **{k: cloth[k] for k in CLOTH_SETTINGS},
+        )
+        t0 = time.perf_counter()
+        X, uv = relaxer.relax(V, uv, dims, hold=lambda Y: fitter.correct(Y, target))
+        timing["cloth"] = 1000 * (time.perf_counter() - t0)
+        # the mesh as written (float32 PLY, rounded), as the fit writes its own
+        X = np.round(X, 5).astype(np.float32).astype(np.float64)
+        rep = grain_report(X, F, uv)
+        rep["ohashori_jump_cm"] = ohashori_jump(uv, F, lib["piece"], probes)
+        moved = np.linalg.norm(X - V, axis=1)
+        rep["moved_mean_cm"], rep["moved_max_cm"] = float(moved.mean()), float(moved.max())
+        got = dimensions(X, {d: lib[f"edges__{d}"] for d in fitter.dim_names})
+        rep["dimension_rel_error_max"] = float(max(abs(got[d] / dims[d] - 1) for d in fitter.dim_names))
+        rep["from"] = method
+        fig["cloth"] = rep
+        fig["written"] = "cloth"
+        V = X
     # one repeat of the bolt's print at physical scale; tiled, it is the whole bolt
     width, length = TILE_CM[pattern]
     px = float(texture["px_per_cm"])
@@ -591,7 +651,7 @@ def run(
         tex,
         np.asarray(lib["face_part"]),
         [str(p) for p in lib["part_names"]],
-        comment="fitted kimono, corrected bolt UV (vt = bolt cm / texture size); units: cm",
+        comment=f"kimono ({fig['written']}), corrected bolt UV (vt = bolt cm / texture size); units: cm",
         material=("kimono.mtl", "cloth"),
     )
     glb = glb_bytes(
@@ -604,6 +664,12 @@ def run(
         extras={"unit": "m", "texture_tile_cm": [float(width), float(length)], "pattern": pattern},
     )
     write_bytes(out / "kimono.glb", glb)
+    write_ply(
+        out / "kimono.ply",
+        V,
+        F,
+        comment=f"kimono as written ({fig['written']}): template vertex order; units: cm",
+    )
     write_npy(out / "uv_corners.npy", np.round(uv, 6))
     write_json(out / "metrics.json", round_floats(fig, 6))
     fig["ms"] = timing

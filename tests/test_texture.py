@@ -184,7 +184,15 @@ def test_correct_texture_writes_every_output_or_nothing(tmp_path, truth_library)
     settings = {"method": "global", "pattern": "seigaiha", "px_per_cm": 20}
     fig = tx.run(*args, tmp_path / "out", texture=settings)
     names = {p.name for p in (tmp_path / "out").iterdir()}
-    assert names == {"kimono.obj", "kimono.mtl", "bolt.png", "kimono.glb", "uv_corners.npy", "metrics.json"}
+    assert names == {
+        "kimono.obj",
+        "kimono.mtl",
+        "bolt.png",
+        "kimono.glb",
+        "kimono.ply",
+        "uv_corners.npy",
+        "metrics.json",
+    }
     uv = np.load(tmp_path / "out/uv_corners.npy")
     assert uv.shape == (len(lib["F"]), 3, 2)
     assert fig["global"]["flipped"] == 0 and fig["ms"]["global"] < 300
@@ -208,6 +216,26 @@ def test_correct_texture_writes_every_output_or_nothing(tmp_path, truth_library)
     with pytest.raises(tx.TextureError, match="texture.method: expected one of"):
         tx.run(*args, tmp_path / "bad", texture={**settings, "method": "magic"})
     assert not (tmp_path / "bad").exists()
+    # relaxed toward cloth: the relaxed mesh and its UV are what is written, every line held
+    from kimono_pipeline.manifest import load_ply
+    from kimono_pipeline.measure import dimensions
+
+    relaxed = {**settings, "cloth": CFG["texture"]["cloth"]}
+    with pytest.raises(tx.TextureError, match="texture.cloth.enabled: .* pass the config's parts and fit"):
+        tx.run(*args, tmp_path / "bad", texture=relaxed)
+    assert not (tmp_path / "bad").exists()
+    fig = tx.run(*args, tmp_path / "cloth", texture=relaxed, parts=CFG["parts"], fit=CFG["fit"])
+    assert fig["written"] == "cloth" and fig["cloth"]["from"] == "global"
+    assert fig["cloth"]["stretch_dev_p95"] < 0.5 * fig["global"]["stretch_dev_p95"]
+    _, X, F = load_ply(tmp_path / "cloth/kimono.ply")
+    assert np.array_equal(F, lib["F"]) and 0.02 < np.linalg.norm(X - res["V"], axis=1).mean() < 0.2
+    uv = np.load(tmp_path / "cloth/uv_corners.npy")
+    assert grain_report(X, F, uv)["stretch_dev_p95"] == pytest.approx(
+        fig["cloth"]["stretch_dev_p95"], abs=1e-4
+    )
+    got = dimensions(X, {str(d): lib[f"edges__{d}"] for d in lib["dimension_names"]})
+    for d, v in got.items():
+        assert v == pytest.approx(fitter.tailoring(FRESH)[d], rel=1e-6), d
 
 
 def test_render_shows_the_check_at_its_size():

@@ -220,6 +220,11 @@ def test_every_body_gets_corrected_uv_textured_files_and_renders(work):
         m = json.loads((d / "metrics.json").read_text())
         assert m["global"]["flipped"] == 0, b
         assert m["global"]["stretch_dev_p95"] < m["before"]["stretch_dev_p95"], b
+        # written: the fitted mesh and the global UV relaxed toward cloth (issue 6: 2 %, 2 deg)
+        assert m["written"] == "cloth" and m["cloth"]["flipped"] == 0, b
+        assert m["cloth"]["stretch_dev_p95"] < 0.02 and m["cloth"]["shear_deg_p95"] < 2.0, b
+        assert m["cloth"]["dimension_rel_error_max"] < 1e-5, b
+        assert abs(m["cloth"]["ohashori_jump_cm"] - m["ohashori_target_cm"]) < 0.1, b
         # the fold jump follows this body's ohashori (mitake - kitake)
         assert abs(m["global"]["ohashori_jump_cm"] - m["ohashori_target_cm"]) < 0.1, b
         assert np.load(d / "uv_corners.npy").shape == (24955, 3, 2)
@@ -271,8 +276,10 @@ def test_report_page_shows_every_stage_s_figures_and_images(work):
             assert float(sec_cells[i + 3].rstrip(" %")) == pytest.approx(100 * d["rel_error"], abs=6e-4)
             assert float(sec_cells[i + 4].rstrip(" %")) == pytest.approx(100 * d["base_rel_error"], abs=6e-3)
         met = json.loads((work / f"results/correct_texture/{b}/metrics.json").read_text())
-        i = sec_cells.index("global (written)")
+        i = sec_cells.index("global")
         assert float(sec_cells[i + 2]) == pytest.approx(met["global"]["shear_deg_p95"], abs=6e-4)
+        i = sec_cells.index("cloth (global relaxed) (written)")
+        assert float(sec_cells[i + 1]) == pytest.approx(met["cloth"]["stretch_dev_p95"], abs=6e-4)
         # every render and both layouts, embedded byte for byte
         images = re.findall(r'<img alt="([^"]+)" src="data:image/png;base64,([^"]+)"', section)
         assert len(images) == 10

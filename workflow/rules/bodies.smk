@@ -52,6 +52,7 @@ rule correct_texture:
         mtl="results/correct_texture/{body}/kimono.mtl",
         png="results/correct_texture/{body}/bolt.png",
         glb="results/correct_texture/{body}/kimono.glb",
+        ply="results/correct_texture/{body}/kimono.ply",
         uv="results/correct_texture/{body}/uv_corners.npy",
         figures=report(
             "results/correct_texture/{body}/metrics.json",
@@ -69,6 +70,8 @@ rule correct_texture:
         template_dir=config["template"],
         texture=config["texture"],
         sizing=SIZING,
+        parts=config["parts"],
+        fit=config["fit"],
     script:
         "../scripts/correct_texture.py"
 
@@ -76,6 +79,7 @@ rule correct_texture:
 rule render_texture:
     input:
         ply="results/fit_body/{body}/kimono.ply",
+        corrected="results/correct_texture/{body}/kimono.ply",
         uv="results/correct_texture/{body}/uv_corners.npy",
         library="results/library/library.npz",
         code=PACKAGE,

@@ -109,6 +109,17 @@ properties:
         type: array
         minItems: 1
         items: {enum: [check, yagasuri, asanoha, seigaiha]}
+      cloth:
+        type: object
+        properties:
+          enabled: {type: boolean}
+          pull: {type: number, exclusiveMinimum: 0}
+          pinned_pull: {type: number, minimum: 0}
+          rounds: {type: integer, minimum: 1, maximum: 100}
+          iterations: {type: integer, minimum: 1, maximum: 100}
+          pinned_weight: {type: number, minimum: 0}
+        required: [enabled, pull, pinned_pull, rounds, iterations, pinned_weight]
+        additionalProperties: false
     required: [method, pattern, px_per_cm, render_px_per_cm, render_patterns]
     additionalProperties: false
   bodies:

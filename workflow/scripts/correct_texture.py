@@ -11,5 +11,9 @@ fig = run(
     snakemake.output.obj.rsplit("/", 1)[0],
     texture=dict(snakemake.params.texture),
     sizing=dict(snakemake.params.sizing),
+    parts=dict(snakemake.params.parts),
+    fit=dict(snakemake.params.fit),
 )
-logging.info("metrics %s; ms %s", {k: fig[k] for k in ("before", "global", "local")}, fig["ms"])
+logging.info(
+    "metrics %s; ms %s", {k: fig[k] for k in ("before", "global", "local", "cloth") if k in fig}, fig["ms"]
+)

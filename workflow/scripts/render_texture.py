@@ -10,5 +10,6 @@ names = run(
     snakemake.output[0],
     px_per_cm=snakemake.params.px_per_cm,
     patterns=list(snakemake.params.patterns),
+    corrected_ply=snakemake.input.corrected,
 )
 logging.info("wrote %s", names)
