@@ -10,7 +10,8 @@ Run: .venv/bin/python benchmarks/run_all.py   (about 8 minutes on 2 cores)
 - correspond_s, correspond_error_mm, nricp_s, nricp_error_mm, nricp_speedup: our
   correspondence and trimesh's nricp_sumner on the same registered scan (S_7AR) and truth;
 - fit_ms_median, fit_cli_s_median: benchmarks/fit_speed.py on the new library;
-- texture_global_ms_median, texture_local_ms_median: the UV correction per body.
+- texture_global_ms_median, texture_local_ms_median: the UV correction per body;
+  texture_cloth_ms_median: the relaxation toward cloth after it (all in the workflow's jobs).
 """
 
 import csv
@@ -96,7 +97,7 @@ def main() -> None:
 
         import json
 
-        ms = {"global": [], "local": []}
+        ms = {"global": [], "local": [], "cloth": []}
         for m in sorted((work / "results/correct_texture").glob("*/metrics.json")):
             log = (work / "logs/correct_texture" / f"{m.parent.name}.log").read_text()
             found = re.search(r"ms (\{.*\})", log)
@@ -104,6 +105,8 @@ def main() -> None:
                 ms[k].append(v)
         print(f"texture_global_ms_median: {np.median(ms['global']):.1f}")
         print(f"texture_local_ms_median: {np.median(ms['local']):.1f}")
+        if ms["cloth"]:
+            print(f"texture_cloth_ms_median: {np.median(ms['cloth']):.1f}")
 
 
 if __name__ == "__main__":

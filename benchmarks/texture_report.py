@@ -10,9 +10,15 @@ fitted, its UVs corrected by both methods, and compared with the true UVs
 and flipped triangles of the UV -> 3D map before (the library's UVs on the
 fitted mesh) and after, the ohashori UV jump against its true value, the time
 of each method, and the stretch and shear of the true UVs on the true garment
-(what a perfect correction would show). Targets (issue 6): stretch p95 <= 2 %,
-shear p95 <= 2 deg, no flips; UV error mean <= 0.5 cm and p95 <= 1.5 cm;
-ohashori jump within 0.5 cm; global correction <= 300 ms.
+(what a perfect correction would show). Then the stage's cloth relaxation
+(config.yaml ``texture.cloth``, kimono_pipeline/cloth.py) of the configured
+method's UV and the fitted mesh, as the workflow writes them: the same figures
+for the relaxed mesh and UV, its vertex error against the true garment (mm,
+after the best rigid motion) beside the fit's, and its time. Each figure is
+printed as the mean over the bodies of a group and as the worst body.
+Targets (issue 6): stretch p95 <= 2 %, shear p95 <= 2 deg, no flips; UV error
+mean <= 0.5 cm and p95 <= 1.5 cm; ohashori jump within 0.5 cm; global
+correction <= 300 ms.
 """
 
 import time
@@ -20,10 +26,12 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from fit_report import FRESH, loo_library
+from fit_report import FRESH, kabsch_vertex_errors, loo_library
 
 from kimono_pipeline import fit as fm
 from kimono_pipeline import library, texture
+from kimono_pipeline.cloth import SETTINGS as CLOTH_SETTINGS
+from kimono_pipeline.cloth import ClothRelaxer
 from kimono_pipeline.edge_sets import load_edge_sets
 from kimono_pipeline.io import load_template
 from kimono_pipeline.manifest import load_manifest
@@ -31,7 +39,7 @@ from kimono_pipeline.measure import grain_report
 from kimono_pipeline.sizing import sizing_options
 
 
-def row(lib, template, pm, settings, sizing, body, truth_uv, truth_jump, truth_V=None):
+def row(lib, template, pm, settings, sizing, body, truth_uv, truth_jump, truth_V, tex):
     f = fm.Fitter(lib, pm, settings, sizing=sizing)
     res, dims = fm.fit_body(f, body)
     V = res["V"]
@@ -49,15 +57,29 @@ def row(lib, template, pm, settings, sizing, body, truth_uv, truth_jump, truth_V
         rep["jump"] = texture.ohashori_jump(uv, lib["F"], lib["piece"], probes)
         rep["ms"] = ms
         out[name] = rep
-    if truth_V is not None:
-        out["truth"] = grain_report(truth_V, lib["F"], truth_uv)
+    out["truth"] = grain_report(truth_V, lib["F"], truth_uv)
     out["true_jump"] = truth_jump
+    # the stage's relaxation toward cloth, from the configured method's UV
+    cloth = tex["cloth"]
+    relaxer = ClothRelaxer(C, lib["base_V"], **{k: cloth[k] for k in CLOTH_SETTINGS})
+    target = np.array([dims[d] for d in f.dim_names])
+    uv0 = texture.correct(C, tex["method"], V, dims, lib)
+    t0 = time.perf_counter()
+    X, uv = relaxer.relax(V, uv0, dims, hold=lambda Y: f.correct(Y, target))
+    ms = 1000 * (time.perf_counter() - t0)
+    rep = grain_report(X, lib["F"], uv)
+    rep["uv"] = np.linalg.norm(uv - truth_uv, axis=2).ravel()
+    rep["jump"] = texture.ohashori_jump(uv, lib["F"], lib["piece"], probes)
+    rep["ms"] = ms
+    rep["vertex_mm"] = kabsch_vertex_errors(X, truth_V)
+    out["cloth"] = rep
+    out["fit_vertex_mm"] = kabsch_vertex_errors(V, truth_V)
     return out
 
 
 def show(name, r):
     print(f"== {name}  (true ohashori jump {r['true_jump']:.2f} cm)")
-    for m in ("before", "global", "local"):
+    for m in ("before", "global", "local", "cloth"):
         x = r[m]
         ms = f"{x['ms']:7.1f} ms" if "ms" in x else " " * 10
         print(
@@ -66,12 +88,17 @@ def show(name, r):
             f"{100 * x['stretch_dev_p95']:5.2f} %  shear p95 {x['shear_deg_p95']:5.2f} deg"
             f"  flips {x['flipped']}"
         )
-    if "truth" in r:
-        t = r["truth"]
-        print(
-            f"  the true garment itself: stretch p95 {100 * t['stretch_dev_p95']:.2f} %,"
-            f" shear {t['shear_deg_p95']:.2f}"
-        )
+    c = r["cloth"]
+    print(
+        f"  vertex error against the true garment, mean / p95: fit {r['fit_vertex_mm'].mean():.2f} /"
+        f" {np.percentile(r['fit_vertex_mm'], 95):.2f} mm, cloth {c['vertex_mm'].mean():.2f} /"
+        f" {np.percentile(c['vertex_mm'], 95):.2f} mm"
+    )
+    t = r["truth"]
+    print(
+        f"  the true garment itself: stretch p95 {100 * t['stretch_dev_p95']:.2f} %,"
+        f" shear {t['shear_deg_p95']:.2f}"
+    )
 
 
 def main() -> None:
@@ -88,7 +115,8 @@ def main() -> None:
     for b in FRESH:
         k = kimono_for(b, spec)
         name = "fresh " + "/".join(f"{b[x]:g}" for x in library.BODY_FIELDS)
-        rows[name] = row(lib, t, pm, settings, sizing, b, k.uv, k.dims["mitake"] - k.dims["kitake"], k.V)
+        jump = k.dims["mitake"] - k.dims["kitake"]
+        rows[name] = row(lib, t, pm, settings, sizing, b, k.uv, jump, k.V, cfg["texture"])
         show(name, rows[name])
     parts = library.load_parts("results/build_parts/parts.npz")
     sets = load_edge_sets("results/build_edge_sets/edge_sets.npz")
@@ -108,33 +136,38 @@ def main() -> None:
         body = {k: r[k] for k in library.BODY_FIELDS}
         uv_true = np.load(raw / r["id"] / "truth/uv_corners.npy")
         V_true = np.load(raw / r["id"] / "truth/correspondence.npy").astype(float)
-        rows[f"LOO {r['id']}"] = row(sub, t, pm, settings, sizing, body, uv_true, truth["ohashori"], V_true)
+        rows[f"LOO {r['id']}"] = row(
+            sub, t, pm, settings, sizing, body, uv_true, truth["ohashori"], V_true, cfg["texture"]
+        )
         show(f"LOO {r['id']}", rows[f"LOO {r['id']}"])
     for group in ("fresh", "LOO"):
         rs = [v for k, v in rows.items() if k.startswith(group)]
-        for m in ("before", "global", "local"):
-            uv_mean = np.mean([x[m]["uv"].mean() for x in rs])
-            uv_p95 = np.mean([np.percentile(x[m]["uv"], 95) for x in rs])
+        for m in ("before", "global", "local", "cloth"):
+            per_body = {
+                "uv_mean_cm": [x[m]["uv"].mean() for x in rs],
+                "uv_p95_cm": [np.percentile(x[m]["uv"], 95) for x in rs],
+                "stretch_p95_pct": [100 * x[m]["stretch_dev_p95"] for x in rs],
+                "shear_p95_deg": [x[m]["shear_deg_p95"] for x in rs],
+            }
+            for name, values in per_body.items():
+                print(f"{group.lower()}_{m}_{name}: {np.mean(values):.2f}")
+                print(f"{group.lower()}_{m}_{name}_worst: {np.max(values):.2f}")
             jump = max(abs(x[m]["jump"] - x["true_jump"]) for x in rs)
-            stretch = np.mean([x[m]["stretch_dev_p95"] for x in rs])
-            shear = np.mean([x[m]["shear_deg_p95"] for x in rs])
-            flips = max(x[m]["flipped"] for x in rs)
-            for name, value in (
-                ("uv_mean_cm", f"{uv_mean:.2f}"),
-                ("uv_p95_cm", f"{uv_p95:.2f}"),
-                ("jump_err_max_cm", f"{jump:.2f}"),
-                ("stretch_p95_pct", f"{100 * stretch:.2f}"),
-                ("shear_p95_deg", f"{shear:.2f}"),
-                ("flips_max", f"{flips}"),
-            ):
-                print(f"{group.lower()}_{m}_{name}: {value}")
-        # the floor of the stretch and shear figures: the true UVs on the true garment
+            print(f"{group.lower()}_{m}_jump_err_max_cm: {jump:.2f}")
+            print(f"{group.lower()}_{m}_flips_max: {max(x[m]['flipped'] for x in rs)}")
+        fit_e = np.mean([x["fit_vertex_mm"].mean() for x in rs])
+        cloth_e = np.mean([x["cloth"]["vertex_mm"].mean() for x in rs])
+        print(f"{group.lower()}_fit_vertex_error_mm: {fit_e:.2f}")
+        print(f"{group.lower()}_cloth_vertex_error_mm: {cloth_e:.2f}")
+        # the floor of the UV-only figures: the true UVs on the true garment
         stretch = np.mean([x["truth"]["stretch_dev_p95"] for x in rs])
         shear = np.mean([x["truth"]["shear_deg_p95"] for x in rs])
         print(f"{group.lower()}_truth_stretch_p95_pct: {100 * stretch:.2f}")
         print(f"{group.lower()}_truth_shear_p95_deg: {shear:.2f}")
-    for m in ("global", "local"):
+    for m in ("global", "local", "cloth"):
         print(f"texture_{m}_ms_median: {np.median([v[m]['ms'] for v in rows.values()]):.1f}")
+    total = [v["global"]["ms"] + v["cloth"]["ms"] for v in rows.values()]
+    print(f"texture_global_and_cloth_ms_median: {np.median(total):.1f}")
 
 
 if __name__ == "__main__":
