@@ -6,7 +6,7 @@ A kimono is sewn from straight pieces of a bolt that barely stretches along its
 warp or weft, so on the real garment one centimetre of the bolt is one
 centimetre of cloth in every direction. The fitted mesh is a blend of scanned
 shapes and the corrected UV follows it edge by edge; neither is a flat cloth's
-development of the other (the UV -> 3D map stretches by 4-9 % p95 on fitted
+development of the other (the UV -> 3D map stretches by 3.5-9 % p95 on fitted
 bodies, benchmarks/texture_report.py). :class:`ClothRelaxer` alternates two
 as-rigid-as-possible steps (Liu et al. 2008 local/global, in both directions):
 
@@ -17,11 +17,14 @@ as-rigid-as-possible steps (Liu et al. 2008 local/global, in both directions):
 2. the bolt triangles toward isometries of the 3D faces, each chart held on its
    anchor line of the body's cutting layout and the ohashori jump held across
    the fold, as :class:`kimono_pipeline.texture.UVCorrector` holds them (the
-   charts it pins only loosely, ``pinned_weight``).
+   charts it pins, the collar's, only loosely: ``pinned_weight``; their cloth
+   is pulled to the fit with ``pinned_pull``).
 
 The UV -> 3D map then stretches by 1.1-1.9 % p95 along warp and weft with
-0.6-1.0 deg of shear, and the vertices move 0.1 mm or less on average against
-the garment's truth (benchmarks/texture_report.py).
+0.6-1.0 deg of shear, and the mean vertex error against the garment's truth
+grows by 0.15 mm or less (benchmarks/texture_report.py, from the global UV;
+from the local method's, 1.3-2.1 %, and on two left-out scans up to 23 of its
+flipped triangles stay flipped).
 
 Both system matrices are those of the library's base shape and base UV, so
 they are factorised once per library; each face's rest shape enters through
@@ -46,7 +49,8 @@ SETTINGS = ("pull", "pinned_pull", "rounds", "iterations", "pinned_weight")
 #: The three systems are symmetric positive definite: no pivoting keeps the
 #: minimum-degree ordering's fill (half the factor time, 2x faster solves).
 _SPD = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.0, "options": {"SymmetricMode": True}}
-#: Floor of the determinants in the closed-form polar factor (cm^4): guards degenerate faces only.
+#: Floor of the determinants in the closed-form polar factor (the Jacobians are unitless):
+#: it guards degenerate faces only.
 _TINY = 1e-12
 
 
@@ -284,7 +288,7 @@ class ClothRelaxer:
         for r in range(self.rounds):
             X = self._step_3d(X, V, u[c.Fs])
             if hold is not None and r == self.rounds - 1:
-                X = hold(X)  # once: holding them every round gained < 0.05 % p95
+                X = hold(X)  # once: every round gained <= 0.09 % p95 for 8 ms a round
             u = self._step_uv(u, X, anchor)
         return X, u[c.Fs]
 
