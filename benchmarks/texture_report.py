@@ -11,8 +11,8 @@ and flipped triangles of the UV -> 3D map before (the library's UVs on the
 fitted mesh) and after, the ohashori UV jump against its true value, the time
 of each method, and the stretch and shear of the true UVs on the true garment
 (what a perfect correction would show). Then the stage's cloth relaxation
-(config.yaml ``texture.cloth``, kimono_pipeline/cloth.py) of the configured
-method's UV and the fitted mesh, as the workflow writes them: the same figures
+(config.yaml ``texture.cloth``, kimono_pipeline/cloth.py) of the fitted mesh
+and each method's UV (the workflow writes ``texture.method``'s): the same figures
 for the relaxed mesh and UV, its vertex error against the true garment (mm,
 after the best rigid motion) beside the fit's, and its time. Each figure is
 printed as the mean over the bodies of a group and as the worst body.
@@ -38,6 +38,9 @@ from kimono_pipeline.manifest import load_manifest
 from kimono_pipeline.measure import grain_report
 from kimono_pipeline.sizing import sizing_options
 
+#: before: the library's UV on the fitted mesh; the two UV methods; each relaxed toward cloth.
+STATES = ("before", "global", "local", "cloth_global", "cloth_local")
+
 
 def row(lib, template, pm, settings, sizing, body, truth_uv, truth_jump, truth_V, tex):
     f = fm.Fitter(lib, pm, settings, sizing=sizing)
@@ -59,40 +62,40 @@ def row(lib, template, pm, settings, sizing, body, truth_uv, truth_jump, truth_V
         out[name] = rep
     out["truth"] = grain_report(truth_V, lib["F"], truth_uv)
     out["true_jump"] = truth_jump
-    # the stage's relaxation toward cloth, from the configured method's UV
+    # the stage's relaxation toward cloth (it starts from texture.method's UV; here from both)
     cloth = tex["cloth"]
     relaxer = ClothRelaxer(C, lib["base_V"], **{k: cloth[k] for k in CLOTH_SETTINGS})
     target = np.array([dims[d] for d in f.dim_names])
-    uv0 = texture.correct(C, tex["method"], V, dims, lib)
-    t0 = time.perf_counter()
-    X, uv = relaxer.relax(V, uv0, dims, hold=lambda Y: f.correct(Y, target))
-    ms = 1000 * (time.perf_counter() - t0)
-    rep = grain_report(X, lib["F"], uv)
-    rep["uv"] = np.linalg.norm(uv - truth_uv, axis=2).ravel()
-    rep["jump"] = texture.ohashori_jump(uv, lib["F"], lib["piece"], probes)
-    rep["ms"] = ms
-    rep["vertex_mm"] = kabsch_vertex_errors(X, truth_V)
-    out["cloth"] = rep
+    for name in texture.METHODS:
+        uv0 = texture.correct(C, name, V, dims, lib)
+        t0 = time.perf_counter()
+        X, uv = relaxer.relax(V, uv0, dims, hold=lambda Y: f.correct(Y, target))
+        ms = 1000 * (time.perf_counter() - t0)
+        rep = grain_report(X, lib["F"], uv)
+        rep["uv"] = np.linalg.norm(uv - truth_uv, axis=2).ravel()
+        rep["jump"] = texture.ohashori_jump(uv, lib["F"], lib["piece"], probes)
+        rep["ms"] = ms
+        rep["vertex_mm"] = kabsch_vertex_errors(X, truth_V)
+        out[f"cloth_{name}"] = rep
     out["fit_vertex_mm"] = kabsch_vertex_errors(V, truth_V)
     return out
 
 
 def show(name, r):
     print(f"== {name}  (true ohashori jump {r['true_jump']:.2f} cm)")
-    for m in ("before", "global", "local", "cloth"):
+    for m in STATES:
         x = r[m]
         ms = f"{x['ms']:7.1f} ms" if "ms" in x else " " * 10
         print(
-            f"  {m:7s}{ms}  uv error mean {x['uv'].mean():5.2f} p95 {np.percentile(x['uv'], 95):5.2f} cm"
+            f"  {m:12s}{ms}  uv error mean {x['uv'].mean():5.2f} p95 {np.percentile(x['uv'], 95):5.2f} cm"
             f"  jump {x['jump']:6.2f} ({x['jump'] - r['true_jump']:+.2f})  stretch p95 "
             f"{100 * x['stretch_dev_p95']:5.2f} %  shear p95 {x['shear_deg_p95']:5.2f} deg"
             f"  flips {x['flipped']}"
         )
-    c = r["cloth"]
+    e = [r["fit_vertex_mm"]] + [r[f"cloth_{m}"]["vertex_mm"] for m in texture.METHODS]
     print(
-        f"  vertex error against the true garment, mean / p95: fit {r['fit_vertex_mm'].mean():.2f} /"
-        f" {np.percentile(r['fit_vertex_mm'], 95):.2f} mm, cloth {c['vertex_mm'].mean():.2f} /"
-        f" {np.percentile(c['vertex_mm'], 95):.2f} mm"
+        "  vertex error against the true garment, mean / p95 (mm): fit, cloth from global, from local: "
+        + ", ".join(f"{x.mean():.2f} / {np.percentile(x, 95):.2f}" for x in e)
     )
     t = r["truth"]
     print(
@@ -142,7 +145,7 @@ def main() -> None:
         show(f"LOO {r['id']}", rows[f"LOO {r['id']}"])
     for group in ("fresh", "LOO"):
         rs = [v for k, v in rows.items() if k.startswith(group)]
-        for m in ("before", "global", "local", "cloth"):
+        for m in STATES:
             per_body = {
                 "uv_mean_cm": [x[m]["uv"].mean() for x in rs],
                 "uv_p95_cm": [np.percentile(x[m]["uv"], 95) for x in rs],
@@ -156,17 +159,18 @@ def main() -> None:
             print(f"{group.lower()}_{m}_jump_err_max_cm: {jump:.2f}")
             print(f"{group.lower()}_{m}_flips_max: {max(x[m]['flipped'] for x in rs)}")
         fit_e = np.mean([x["fit_vertex_mm"].mean() for x in rs])
-        cloth_e = np.mean([x["cloth"]["vertex_mm"].mean() for x in rs])
         print(f"{group.lower()}_fit_vertex_error_mm: {fit_e:.2f}")
-        print(f"{group.lower()}_cloth_vertex_error_mm: {cloth_e:.2f}")
+        for m in texture.METHODS:
+            cloth_e = np.mean([x[f"cloth_{m}"]["vertex_mm"].mean() for x in rs])
+            print(f"{group.lower()}_cloth_{m}_vertex_error_mm: {cloth_e:.2f}")
         # the floor of the UV-only figures: the true UVs on the true garment
         stretch = np.mean([x["truth"]["stretch_dev_p95"] for x in rs])
         shear = np.mean([x["truth"]["shear_deg_p95"] for x in rs])
         print(f"{group.lower()}_truth_stretch_p95_pct: {100 * stretch:.2f}")
         print(f"{group.lower()}_truth_shear_p95_deg: {shear:.2f}")
-    for m in ("global", "local", "cloth"):
+    for m in STATES[1:]:
         print(f"texture_{m}_ms_median: {np.median([v[m]['ms'] for v in rows.values()]):.1f}")
-    total = [v["global"]["ms"] + v["cloth"]["ms"] for v in rows.values()]
+    total = [v["global"]["ms"] + v["cloth_global"]["ms"] for v in rows.values()]
     print(f"texture_global_and_cloth_ms_median: {np.median(total):.1f}")
 
 
