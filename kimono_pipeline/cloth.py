@@ -23,7 +23,7 @@ as-rigid-as-possible steps (Liu et al. 2008 local/global, in both directions):
 The UV -> 3D map then stretches by 1.1-1.9 % p95 along warp and weft with
 0.6-1.0 deg of shear, and the mean vertex error against the garment's truth
 grows by 0.15 mm or less (benchmarks/texture_report.py, from the global UV;
-from the local method's, 1.3-2.1 %, and on two left-out scans up to 23 of its
+from the local method's, 1.3-2.1 %, and on three left-out scans 1-23 of its
 flipped triangles stay flipped).
 
 Both system matrices are those of the library's base shape and base UV, so
