@@ -51,9 +51,10 @@ def row(lib, template, pm, settings, sizing, body, truth_uv, truth_jump, truth_V
     out = {"before": grain_report(V, lib["F"], lib["uv_corners"])}
     out["before"]["uv"] = np.linalg.norm(lib["uv_corners"] - truth_uv, axis=2).ravel()
     out["before"]["jump"] = texture.ohashori_jump(lib["uv_corners"], lib["F"], lib["piece"], probes)
+    corrected = {}
     for name in texture.METHODS:
         t0 = time.perf_counter()
-        uv = texture.correct(C, name, V, dims, lib)
+        uv = corrected[name] = texture.correct(C, name, V, dims, lib)
         ms = 1000 * (time.perf_counter() - t0)
         rep = grain_report(V, lib["F"], uv)
         rep["uv"] = np.linalg.norm(uv - truth_uv, axis=2).ravel()
@@ -66,8 +67,7 @@ def row(lib, template, pm, settings, sizing, body, truth_uv, truth_jump, truth_V
     cloth = tex["cloth"]
     relaxer = ClothRelaxer(C, lib["base_V"], **{k: cloth[k] for k in CLOTH_SETTINGS})
     target = np.array([dims[d] for d in f.dim_names])
-    for name in texture.METHODS:
-        uv0 = texture.correct(C, name, V, dims, lib)
+    for name, uv0 in corrected.items():
         t0 = time.perf_counter()
         X, uv = relaxer.relax(V, uv0, dims, hold=lambda Y: f.correct(Y, target))
         ms = 1000 * (time.perf_counter() - t0)

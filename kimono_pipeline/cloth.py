@@ -6,7 +6,7 @@ A kimono is sewn from straight pieces of a bolt that barely stretches along its
 warp or weft, so on the real garment one centimetre of the bolt is one
 centimetre of cloth in every direction. The fitted mesh is a blend of scanned
 shapes and the corrected UV follows it edge by edge; neither is a flat cloth's
-development of the other (the UV -> 3D map stretches by 3.5-9 % p95 on fitted
+development of the other (the UV -> 3D map stretches by 3.4-9.1 % p95 on fitted
 bodies, benchmarks/texture_report.py). :class:`ClothRelaxer` alternates two
 as-rigid-as-possible steps (Liu et al. 2008 local/global, in both directions):
 
@@ -21,8 +21,9 @@ as-rigid-as-possible steps (Liu et al. 2008 local/global, in both directions):
    is pulled to the fit with ``pinned_pull``).
 
 The UV -> 3D map then stretches by 1.1-1.9 % p95 along warp and weft with
-0.6-1.0 deg of shear, and the mean vertex error against the garment's truth
-grows by 0.15 mm or less (benchmarks/texture_report.py, from the global UV;
+0.6-1.0 deg of shear, and the vertex error against the garment's truth grows
+by 0.15 mm on average over the fresh bodies, 0.05 mm over the left-out scans,
+0.23 mm at most on one (benchmarks/texture_report.py, from the global UV;
 from the local method's, 1.3-2.1 %, and on three left-out scans 1-23 of its
 flipped triangles stay flipped).
 
@@ -47,7 +48,8 @@ _HAT = np.array([[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
 #: The settings of :class:`ClothRelaxer` (config.yaml ``texture.cloth``, beside ``enabled``).
 SETTINGS = ("pull", "pinned_pull", "rounds", "iterations", "pinned_weight")
 #: The three systems are symmetric positive definite: no pivoting keeps the
-#: minimum-degree ordering's fill (half the factor time, 2x faster solves).
+#: minimum-degree ordering's fill (the 3D system, measured once: factor 155 -> 42
+#: ms, a 3-column solve 5.4 -> 2.5 ms).
 _SPD = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.0, "options": {"SymmetricMode": True}}
 #: Floor of the determinants in the closed-form polar factor (the Jacobians are unitless):
 #: it guards degenerate faces only.

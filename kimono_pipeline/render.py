@@ -177,10 +177,14 @@ def run(fitted_ply, uv_npy, library_npz, out_dir, *, px_per_cm: float, patterns,
             raise ValueError(f"{corrected_ply}: not the faces of {fitted_ply}")
     images, scale = {}, {}
     uv_sets = {"before": lib["uv_corners"], "after": after}
+    # one rasterisation per mesh and view: both UV sets share the fitted mesh unless relaxed
+    meshes = (
+        [(V, uv_sets)] if V_after is V else [(V, {"before": uv_sets["before"]}), (V_after, {"after": after})]
+    )
     for view in ("front", "back"):
-        for when, uv in uv_sets.items():
-            for (_, pattern), im in render_all(
-                V if when == "before" else V_after, F, {when: uv}, patterns, view=view, px_per_cm=px_per_cm
+        for mesh, sets in meshes:
+            for (when, pattern), im in render_all(
+                mesh, F, sets, patterns, view=view, px_per_cm=px_per_cm
             ).items():
                 images[f"{pattern}_{when}_{view}.png"] = im
                 scale[f"{pattern}_{when}_{view}.png"] = px_per_cm
