@@ -59,7 +59,7 @@ import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
 from .measure import vertex_components
-from .rows import key_row_depths, key_row_knots, template_rows
+from .rows import KEY_ROW_PIECES, key_row_depths, key_row_knots, template_rows
 
 log = logging.getLogger(__name__)
 
@@ -296,6 +296,21 @@ class CorrespondSettings:
     #: ohashori band only 3.00 / 7.56; its rest shape alone, without the
     #: 身八つ口's edges, 3.15 / 8.28; the centre back alone 3.31 / 9.17)
     key_rows: bool = True
+    #: with the scan's dimensions, the upper body's stretch across the bolt
+    #: comes face by face from the tailoring's widths
+    #: (:meth:`Corresponder.upper_width_stretch`) instead of one 肩幅 ratio
+    #: per piece: beside the centre back the 衿肩あき and the collar keep their
+    #: width in every size, so the back's sides take all of its change. With
+    #: the one ratio, M_long_arm's back neckline (衿肩あき, 8.71 cm in every
+    #: size) came out 7.1 % long, tall_9AT's 5.6 %. 13 shipped scans, mean /
+    #: p95, dimensions mean / max: 2.00 / 5.07 mm, 0.62 / 7.12 % -> 1.94 /
+    #: 4.66 mm, 0.56 / 3.71 % (the back alone), 1.93 / 4.67 mm, 0.54 / 3.47 %
+    #: (and the fronts; the true stretch of every face as the rest shape
+    #: reaches 1.70 / 4.06 mm, 0.50 / 2.23 %). Tried with it, not kept:
+    #: ``neck_back_reach`` 2.5: 1.93 / 4.68 mm, 0.51 / 3.62 %; the 着丈 line's
+    #: edges held at its targets' lengths in every level: 1.92 / 4.61 mm,
+    #: 0.50 / 3.77 %, but L_11AR's centre back 1.2 -> 2.1 mm off
+    upper_widths: bool = True
 
 
 # ----------------------------------------------------------------------------- loops
@@ -600,6 +615,23 @@ class Corresponder:
         self.row_depth, self.row_family = r["face_depth"], r["face_family"]
         self.vertex_depth, self.vertex_family = r["vertex_depth"], r["vertex_family"]
         self.key_depth = r["key_depth"]
+        # the body panels' upper faces on the back (the half of each piece,
+        # either side of its fold, that lies behind: the template faces +z)
+        # and their distance across the bolt from the centre back seam, the
+        # piece's lowest u (the same straight edge is the okumi seam in front)
+        self.upper_back = np.zeros(len(self.F), bool)
+        self.cloth_u = np.full(len(self.F), np.nan)
+        upper = self.row_family == list(KEY_ROW_PIECES).index("migoro")
+        zc = self.V[self.F].mean(axis=1)[:, 2]
+        for p, name in enumerate(part_names):
+            m = upper & (np.asarray(face_part) == p)
+            if name not in KEY_ROW_PIECES["migoro"] or not m.any():
+                continue
+            side = r["face_sign"][m]
+            back = min((-1.0, 1.0), key=lambda q: zc[m][side == q].mean() if (side == q).any() else np.inf)
+            self.upper_back[np.flatnonzero(m)[side == back]] = True
+            u = self.uv[m, :, 0]
+            self.cloth_u[m] = u.mean(axis=1) - u.min()
 
     def _init_hems(self) -> None:
         """The edges along :attr:`CorrespondSettings.hem_openings` (and the
@@ -870,11 +902,81 @@ class Corresponder:
         hems = at(0.5 * (self.vertex_depth[i] + self.vertex_depth[j]), fam)
         return faces, hems
 
-    def _part_rest(self, X: np.ndarray, sized: np.ndarray | None = None, rows: np.ndarray | None = None):
+    def upper_width_stretch(self, dims: dict | None) -> np.ndarray:
+        """The stretch across the bolt that the tailoring's widths give the body
+        panels' upper faces (above the skirt), face by face.
+
+        A body panel is a strip of the bolt's width; the seams decide how much
+        of it shows. On the back, the centre ``衿肩あき + 衿幅 / 2`` beside the
+        centre back seam (the back neckline and the collar on it) is the same
+        in every size, and the rest of the half back, out to the side seam,
+        takes the back's width: 後幅 from the hem up to the 身八つ口's bottom,
+        then a straight line to 肩幅 at the shoulder fold. In front, the panel
+        runs from 前幅 at the hem row to 抱幅 at the 身八つ口's bottom, and
+        from there to the fold, where it is the back's cloth folded over, to
+        the back's side stretch. Each face is stretched by the scan's width at
+        its depth (the template's depth through the key rows' map) over the
+        template's; the true stretch of the 13 shipped scans' faces follows it
+        (M_long_arm: 0.98-1.02 beside the centre back, 1.15-1.16 at its sides
+        and 1.15-1.16 in front at the fold, where this gives 1.00 and 1.151).
+
+        Returns
+        -------
+        (m,) float
+            The u stretch, NaN off those faces, or everywhere without ``dims``,
+            template dimensions, UV or key rows, or with
+            :attr:`CorrespondSettings.upper_widths` off.
+        """
+        out = np.full(len(self.F), np.nan)
+        knots = self._key_row_knots(dims)
+        if knots is None or not self.s.upper_widths:
+            return out
+        need = ("katahaba", "dakihaba", "maehaba", "ushirohaba", "erikata_aki", "erihaba", "kitake")
+        for k in need:
+            if k not in dims or k not in self.template_dims:
+                raise CorrespondError(f"dims: no {k!r} (cm) for the upper body's widths")
+        td = self.template_dims
+
+        def middle(d):  # beside the centre back: the neckline and the collar
+            return d["erikata_aki"] + 0.5 * d["erihaba"]
+
+        def sb(d):  # the 身八つ口's bottom, below the fold
+            return d["sodetsuke"] + d["miyatsuguchi"]
+
+        def back_side(d, depth):
+            w = d["katahaba"] + (d["ushirohaba"] - d["katahaba"]) * np.clip(depth / sb(d), 0.0, 1.0)
+            return w - middle(d)
+
+        def front_low(d, depth):  # below the 身八つ口: a straight side seam, 前幅 -> 抱幅
+            fold = d["kitake"] + d["kurikoshi"]  # height of the fold above the hem row
+            return d["maehaba"] + (d["dakihaba"] - d["maehaba"]) * (fold - depth) / (fold - sb(d))
+
+        f = np.flatnonzero(np.isfinite(self.row_depth) & ~np.isnan(self.cloth_u))
+        dt = self.row_depth[f]
+        t, b = knots[list(KEY_ROW_PIECES).index("migoro")]
+        ds = np.where(dt <= t[-1], np.interp(dt, t, b), dt - t[-1] + b[-1])  # below the key rows: as deep
+        back = self.upper_back[f]
+        side = back_side(dims, ds) / back_side(td, dt)
+        inner = back & (self.cloth_u[f] < middle(td))
+        at_fold = back_side(dims, 0.0) / back_side(td, 0.0)
+        up = at_fold + (dims["dakihaba"] / td["dakihaba"] - at_fold) * np.clip(dt / sb(td), 0.0, 1.0)
+        front = np.where(dt <= sb(td), up, front_low(dims, ds) / front_low(td, dt))
+        out[f] = np.where(inner, middle(dims) / middle(td), np.where(back, side, front))
+        return out
+
+    def _part_rest(
+        self,
+        X: np.ndarray,
+        sized: np.ndarray | None = None,
+        rows: np.ndarray | None = None,
+        across: np.ndarray | None = None,
+    ):
         """ASAP rest shape: the template with each stretch group's u and v
         stretch measured on ``X`` (area-weighted mean over the group, clamped),
         or ``sized`` ((g, 2), :meth:`stretch_of_dims`) where that is not NaN;
-        the stretch along the bolt times ``rows`` ((m,), :meth:`key_row_stretch`).
+        the stretch along the bolt times ``rows`` ((m,), :meth:`key_row_stretch`),
+        across it ``across`` ((m,), :meth:`upper_width_stretch`) where that is
+        not NaN.
 
         A stretch linear in the bolt position measured worse (4.35 against
         4.15 mm on the 11 shipped scans): it follows the fit's own errors.
@@ -888,6 +990,8 @@ class Corresponder:
         ab = ab[self.group]
         if rows is not None:
             ab = ab * np.stack([np.ones(len(rows)), rows], 1)
+        if across is not None:
+            ab[:, 0] = np.where(np.isnan(across), ab[:, 0], across)
         dp = np.einsum("mij,mkj->mki", self.J0, self.duv * ab[:, None, :])
         return dp, np.einsum("mk,mki,mki->m", self.w, dp, dp)
 
@@ -983,6 +1087,7 @@ class Corresponder:
         F = np.asarray(F, np.int64)
         sized = self.stretch_of_dims(dims if s.sized_stretch else None)
         rows, hem_factor = self.key_row_stretch(dims)
+        across = self.upper_width_stretch(dims)
         hem_len = self.hem_len * hem_factor
         # start: the template stretched to the scan's height above the floor
         # (both hems are worn just above it; the girths differ far less)
@@ -1122,7 +1227,7 @@ class Corresponder:
                 A = A + s.damping * np.eye(3)
                 b = b + s.damping * X
                 if self.uv is not None:
-                    rest = self._part_rest(X, sized, rows)
+                    rest = self._part_rest(X, sized, rows, across)
                 rhs = ws * self._asap_rhs(X, *rest) + b + s.landmark_weight * (S.T @ landmarks(X, reject))
                 rhs = rhs + s.hem_weight * self._hem_rhs(X, hem_len)
                 if fold_on:

@@ -163,18 +163,20 @@ def test_template_openings_are_the_garment_openings():
 @pytest.mark.parametrize(
     ("scan_id", "mean_mm", "p95_mm", "sleeve_dy_mm", "centre_back_mm", "surface_cm"),
     [
-        ("L_11AR", 1.5, 3.1, 1.0, 2.0, 0.065),
-        ("S_7AR", 1.7, 4.5, 1.0, 3.5, 0.08),
-        ("M_long_arm", 2.8, 6.9, 3.2, 7.5, 0.065),
-        ("tall_9AT", 3.0, 7.6, 2.5, 8.5, 0.095),
-        ("petite_7AP", 2.1, 5.4, 1.0, 3.3, 0.08),
+        ("L_11AR", 1.3, 2.8, 1.0, 2.0, 0.065),
+        ("S_7AR", 1.5, 4.3, 1.0, 3.5, 0.08),
+        ("M_long_arm", 2.5, 6.1, 3.2, 7.5, 0.065),
+        ("tall_9AT", 2.7, 7.3, 2.5, 8.5, 0.095),
+        ("petite_7AP", 1.8, 4.9, 1.0, 3.3, 0.08),
     ],
 )
 def test_correspondence_error_against_truth(
     tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm, centre_back_mm, surface_cm
 ):
-    # measured (benchmarks/correspond_report.py) with the openings' landmarks 1 mm out from the scan's edge
-    # (boundary_margin): L_11AR 1.24 / 2.79 mm, S_7AR 1.36 / 4.09, M_long_arm 2.52 / 6.33, tall_9AT 2.72 /
+    # measured (benchmarks/correspond_report.py) with the upper body's widths (upper_widths): L_11AR 1.10 /
+    # 2.52 mm, S_7AR 1.24 / 3.84, M_long_arm 2.27 / 5.85, tall_9AT 2.49 / 7.05, petite_7AP 1.58 / 4.61.
+    # Before, with the openings' landmarks 1 mm out from the scan's edge (boundary_margin):
+    # L_11AR 1.24 / 2.79 mm, S_7AR 1.36 / 4.09, M_long_arm 2.52 / 6.33, tall_9AT 2.72 /
     # 7.52, petite_7AP 1.83 / 5.01; sleeves 0.0, 0.4, 2.2, 1.4, 0.9 mm high or low; centre back 1.2, 2.8, 6.2,
     # 7.4, 2.6 mm; surface distance 0.053, 0.069, 0.054, 0.088, 0.069 cm.
     # At the scan's edge, on the scans with the dress form's neck out of the collar: L_11AR 1.52 / 2.99 mm,
@@ -501,3 +503,40 @@ def test_sleeve_folds_are_the_bottom_fold_the_top_fold_and_the_sewn_edge_below_t
     assert len(
         Corresponder(V, F, fp, names, uv, settings=CorrespondSettings(sleeve_seam_fold=False)).fold_idx
     ) == sum(len(co.fold_idx[co.fold_kind == k]) for k in (0, 1))
+
+
+def test_upper_width_stretch_is_the_true_faces_stretch():
+    """The stretch across the bolt that the tailoring's widths give the upper
+    body's faces, against the generator's true garment of each scanned size
+    (the u stretch of every face, true 3D over the template's, per bolt cm):
+    beside the centre back the neckline keeps its width, the sides take the
+    back's change, the fronts go from 前幅 to 抱幅 to the shoulder's."""
+    from kimono_pipeline.sizing import body_dimensions
+
+    with np.load(TEMPLATE / "template.npz") as t:
+        TV, TF, fp, uv = t["V"], t["F"], t["face_part"], t["uv_corners"]
+        names = [str(p) for p in t["part_names"]]
+        tdims = json.loads(str(t["dims_json"]))
+    co = Corresponder(TV, TF, fp, names, uv, template_dims=tdims)
+    upper = co.row_family == 0
+    assert np.array_equal(np.isfinite(co.upper_width_stretch(tdims)), upper)
+    np.testing.assert_allclose(co.upper_width_stretch(tdims)[upper], 1.0, atol=1e-12)
+    assert np.isnan(co.upper_width_stretch(None)).all()
+    # the back half of the upper body lies behind (-z), beside the centre back seam (u from the seam)
+    back = co.upper_back
+    assert back.sum() == pytest.approx(upper.sum() / 2, rel=0.3) and np.all(upper[back])
+    assert TV[TF[back]].mean(axis=1)[:, 2].mean() < -3 < 3 < TV[TF[upper & ~back]].mean(axis=1)[:, 2].mean()
+    rows = {r["id"]: r for r in load_manifest(RAW / "manifest.tsv")}
+    for sid in rows:
+        dims = body_dimensions(rows[sid])
+        got = co.upper_width_stretch(dims)[upper]
+        T = np.load(RAW / sid / "truth" / "correspondence.npy").astype(float)
+        true = (np.linalg.norm(co._jacobian(T), axis=1) / co.J0n)[upper, 0]
+        one = co.stretch_of_dims(dims)[co.group, 0][upper]  # one 肩幅 ratio per piece (NaN: the band)
+        ok = ~np.isnan(one)
+        err, err_one = np.abs(got - true), np.abs(one[ok] - true[ok])
+        # measured over the 13 scans: median 0.0000-0.0088, p95 0.0020-0.0479 (M_long_arm); one
+        # ratio: median 0.0000 (base_9AR) -0.0657, p95 up to 0.1384 (short_wide)
+        assert np.median(err) < 0.01 and np.percentile(err, 95) < 0.05, sid
+        if sid != "base_9AR":
+            assert np.median(err[ok]) < 0.5 * np.median(err_one), sid
