@@ -37,9 +37,9 @@ correspond:
   # kimono was cut to the sizing formulas (the shipped scans are; 2.60 mm against 3.23
   # without), wrong when the tailor strayed from them (1.5 % off every dimension: 3.57)
   sized_stretch: true
-  # the same sizing, face by face: the upper body's widths across the bolt (the back
+  # the same sizing, face by face: the body panels' widths across the bolt (the back
   # neckline keeps its 8.71 cm in every size, the sides take the change)
-  upper_widths: true
+  widths: true
 
 # build_parts: which garment pieces each part holds, the body measurements that
 # drive it (method.md step 2) and the dimensions it carries. The skirt layer is

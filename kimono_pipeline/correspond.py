@@ -58,6 +58,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
+from .bolt import cutting_layout
 from .measure import vertex_components
 from .rows import KEY_ROW_PIECES, key_row_depths, key_row_knots, template_rows
 
@@ -248,8 +249,11 @@ class CorrespondSettings:
     #: 2.5: 2.21 / 5.13, 0.74 / 7.64 % (before the collar band was held). On
     #: the scans made while the neck stood through the back of the collar (see
     #: :mod:`kimono_pipeline.mannequin`):
-    #: 3.32 -> 3.29 mm mean, 7.32 -> 7.24 p95, erihaba -9.1 -> +2.9 %
-    neck_back_reach: float = 1.5
+    #: 3.32 -> 3.29 mm mean, 7.32 -> 7.24 p95, erihaba -9.1 -> +2.9 %. With
+    #: ``widths``, 1.5 -> 2.5 (one more vertex each side of the back): 1.88 /
+    #: 4.67 mm either way, dimensions 0.52 / 3.47 -> 0.50 / 3.62 % (肩幅 0.81
+    #: -> 0.55 % mean, 裄 0.27 -> 0.15, 衿肩あき 1.08 -> 1.10)
+    neck_back_reach: float = 2.5
     #: centre back (着丈): the back is smooth and its neckline no landmark, so
     #: nothing on the surface says where along the back the cloth lies: above
     #: the ohashori fold the corresponded centre back came out 1.8-1.9 cm short
@@ -296,21 +300,26 @@ class CorrespondSettings:
     #: ohashori band only 3.00 / 7.56; its rest shape alone, without the
     #: 身八つ口's edges, 3.15 / 8.28; the centre back alone 3.31 / 9.17)
     key_rows: bool = True
-    #: with the scan's dimensions, the upper body's stretch across the bolt
+    #: with the scan's dimensions, the body panels' stretch across the bolt
     #: comes face by face from the tailoring's widths
-    #: (:meth:`Corresponder.upper_width_stretch`) instead of one 肩幅 ratio
-    #: per piece: beside the centre back the 衿肩あき and the collar keep their
-    #: width in every size, so the back's sides take all of its change. With
-    #: the one ratio, M_long_arm's back neckline (衿肩あき, 8.71 cm in every
-    #: size) came out 7.1 % long, tall_9AT's 5.6 %. 13 shipped scans, mean /
-    #: p95, dimensions mean / max: 2.00 / 5.07 mm, 0.62 / 7.12 % -> 1.94 /
-    #: 4.66 mm, 0.56 / 3.71 % (the back alone), 1.93 / 4.67 mm, 0.54 / 3.47 %
-    #: (and the fronts; the true stretch of every face as the rest shape
-    #: reaches 1.70 / 4.06 mm, 0.50 / 2.23 %). Tried with it, not kept:
-    #: ``neck_back_reach`` 2.5: 1.93 / 4.68 mm, 0.51 / 3.62 %; the 着丈 line's
-    #: edges held at its targets' lengths in every level: 1.92 / 4.61 mm,
-    #: 0.50 / 3.77 %, but L_11AR's centre back 1.2 -> 2.1 mm off
-    upper_widths: bool = True
+    #: (:meth:`Corresponder.width_stretch`) instead of one ratio per piece
+    #: (肩幅 above the skirt, 前幅 + 後幅 in it): beside the centre back the
+    #: 衿肩あき and the collar keep their width in every size, so the back's
+    #: sides take all of its change. With the one ratio, M_long_arm's back
+    #: neckline (衿肩あき, 8.71 cm in every size) came out 7.1 % long,
+    #: tall_9AT's 5.6 %. 13 shipped scans, mean / p95, dimensions mean / max
+    #: (``neck_back_reach`` 1.5): 2.00 / 5.07 mm, 0.62 / 7.12 % -> 1.94 /
+    #: 4.66 mm, 0.56 / 3.71 % (the upper back alone), 1.92 / 4.67 mm, 0.54 /
+    #: 3.47 % (and the fronts), 1.88 / 4.67 mm, 0.52 / 3.47 % (and the skirt).
+    #: The true stretch of every face as the rest shape (an oracle) reaches
+    #: 1.70 / 4.06 mm, 0.50 / 2.23 %: the rest of the error is the data's.
+    #: Tried with it, not kept: the 着丈 line's edges held at its targets'
+    #: lengths in every level: 1.92 / 4.61 mm, 0.50 / 3.77 % (着丈 0.05 %:
+    #: the sizing's), but L_11AR's centre back 1.2 -> 2.1 mm off; no scan ->
+    #: template pull on the faces of the back neckline: 1.89 / 4.69 mm, 0.52
+    #: / 3.27 %; the collar's length sized (1) instead of measured: 衿肩あき
+    #: 1.16 -> 1.62 % mean
+    widths: bool = True
 
 
 # ----------------------------------------------------------------------------- loops
@@ -632,6 +641,21 @@ class Corresponder:
             self.upper_back[np.flatnonzero(m)[side == back]] = True
             u = self.uv[m, :, 0]
             self.cloth_u[m] = u.mean(axis=1) - u.min()
+        # the body panels' skirt faces: behind or in front, and their height
+        # above the hem along the bolt (from the nearer end of the piece's
+        # rectangle in the template's cutting layout: a hem at each end)
+        self.skirt_back = np.zeros(len(self.F), bool)
+        self.skirt_height = np.full(len(self.F), np.nan)
+        rects = cutting_layout(self.template_dims).rects
+        v = self.uv[:, :, 1].mean(axis=1)
+        for p, name in enumerate(part_names):
+            idx = np.flatnonzero(skirt & (np.asarray(face_part) == p))
+            if name not in KEY_ROW_PIECES["migoro"] or not len(idx):
+                continue
+            lo, hi = v[idx] - rects[name].v0, rects[name].v0 + rects[name].length - v[idx]
+            self.skirt_height[idx] = np.minimum(lo, hi)
+            for end in (lo < hi, lo >= hi):
+                self.skirt_back[idx[end]] = end.any() and zc[idx[end]].mean() < 0.0
 
     def _init_hems(self) -> None:
         """The edges along :attr:`CorrespondSettings.hem_openings` (and the
@@ -902,9 +926,9 @@ class Corresponder:
         hems = at(0.5 * (self.vertex_depth[i] + self.vertex_depth[j]), fam)
         return faces, hems
 
-    def upper_width_stretch(self, dims: dict | None) -> np.ndarray:
+    def width_stretch(self, dims: dict | None) -> np.ndarray:
         """The stretch across the bolt that the tailoring's widths give the body
-        panels' upper faces (above the skirt), face by face.
+        panels' faces, face by face.
 
         A body panel is a strip of the bolt's width; the seams decide how much
         of it shows. On the back, the centre ``衿肩あき + 衿幅 / 2`` beside the
@@ -919,22 +943,25 @@ class Corresponder:
         template's; the true stretch of the 13 shipped scans' faces follows it
         (M_long_arm: 0.98-1.02 beside the centre back, 1.15-1.16 at its sides
         and 1.15-1.16 in front at the fold, where this gives 1.00 and 1.151).
+        Below the ohashori fold, the skirt's back is 後幅 wide, its front 前幅
+        at the hem, widening along the same side seam (the true median within
+        0.0012 of this on every scan; one ratio of their sums, 0.003-0.016).
 
         Returns
         -------
         (m,) float
             The u stretch, NaN off those faces, or everywhere without ``dims``,
             template dimensions, UV or key rows, or with
-            :attr:`CorrespondSettings.upper_widths` off.
+            :attr:`CorrespondSettings.widths` off.
         """
         out = np.full(len(self.F), np.nan)
         knots = self._key_row_knots(dims)
-        if knots is None or not self.s.upper_widths:
+        if knots is None or not self.s.widths:
             return out
         need = ("katahaba", "dakihaba", "maehaba", "ushirohaba", "erikata_aki", "erihaba", "kitake")
         for k in need:
             if k not in dims or k not in self.template_dims:
-                raise CorrespondError(f"dims: no {k!r} (cm) for the upper body's widths")
+                raise CorrespondError(f"dims: no {k!r} (cm) for the body panels' widths")
         td = self.template_dims
 
         def middle(d):  # beside the centre back: the neckline and the collar
@@ -947,9 +974,12 @@ class Corresponder:
             w = d["katahaba"] + (d["ushirohaba"] - d["katahaba"]) * np.clip(depth / sb(d), 0.0, 1.0)
             return w - middle(d)
 
-        def front_low(d, depth):  # below the 身八つ口: a straight side seam, 前幅 -> 抱幅
-            fold = d["kitake"] + d["kurikoshi"]  # height of the fold above the hem row
-            return d["maehaba"] + (d["dakihaba"] - d["maehaba"]) * (fold - depth) / (fold - sb(d))
+        def front_low(d, height):  # below the 身八つ口: a straight side seam, 前幅 -> 抱幅
+            top = d["kitake"] + d["kurikoshi"] - sb(d)  # the 身八つ口's bottom above the hem row
+            return d["maehaba"] + (d["dakihaba"] - d["maehaba"]) * height / top
+
+        def fold(d):  # the shoulder fold above the hem row
+            return d["kitake"] + d["kurikoshi"]
 
         f = np.flatnonzero(np.isfinite(self.row_depth) & ~np.isnan(self.cloth_u))
         dt = self.row_depth[f]
@@ -960,8 +990,13 @@ class Corresponder:
         inner = back & (self.cloth_u[f] < middle(td))
         at_fold = back_side(dims, 0.0) / back_side(td, 0.0)
         up = at_fold + (dims["dakihaba"] / td["dakihaba"] - at_fold) * np.clip(dt / sb(td), 0.0, 1.0)
-        front = np.where(dt <= sb(td), up, front_low(dims, ds) / front_low(td, dt))
+        low = front_low(dims, fold(dims) - ds) / front_low(td, fold(td) - dt)
+        front = np.where(dt <= sb(td), up, low)
         out[f] = np.where(inner, middle(dims) / middle(td), np.where(back, side, front))
+        f = np.flatnonzero(np.isfinite(self.skirt_height))
+        h = self.skirt_height[f]
+        front = front_low(dims, h) / front_low(td, h)
+        out[f] = np.where(self.skirt_back[f], dims["ushirohaba"] / td["ushirohaba"], front)
         return out
 
     def _part_rest(
@@ -975,7 +1010,7 @@ class Corresponder:
         stretch measured on ``X`` (area-weighted mean over the group, clamped),
         or ``sized`` ((g, 2), :meth:`stretch_of_dims`) where that is not NaN;
         the stretch along the bolt times ``rows`` ((m,), :meth:`key_row_stretch`),
-        across it ``across`` ((m,), :meth:`upper_width_stretch`) where that is
+        across it ``across`` ((m,), :meth:`width_stretch`) where that is
         not NaN.
 
         A stretch linear in the bolt position measured worse (4.35 against
@@ -1087,7 +1122,7 @@ class Corresponder:
         F = np.asarray(F, np.int64)
         sized = self.stretch_of_dims(dims if s.sized_stretch else None)
         rows, hem_factor = self.key_row_stretch(dims)
-        across = self.upper_width_stretch(dims)
+        across = self.width_stretch(dims)
         hem_len = self.hem_len * hem_factor
         # start: the template stretched to the scan's height above the floor
         # (both hems are worn just above it; the girths differ far less)

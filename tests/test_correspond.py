@@ -173,8 +173,9 @@ def test_template_openings_are_the_garment_openings():
 def test_correspondence_error_against_truth(
     tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm, centre_back_mm, surface_cm
 ):
-    # measured (benchmarks/correspond_report.py) with the upper body's widths (upper_widths): L_11AR 1.10 /
-    # 2.52 mm, S_7AR 1.24 / 3.84, M_long_arm 2.27 / 5.85, tall_9AT 2.49 / 7.05, petite_7AP 1.58 / 4.61.
+    # measured (benchmarks/correspond_report.py) with the body panels' widths (widths) and the back of the
+    # neckline 2.5 cm wide: L_11AR 1.03 / 2.48 mm, S_7AR 1.18 / 3.85, M_long_arm 2.27 / 5.92, tall_9AT
+    # 2.45 / 6.98, petite_7AP 1.57 / 4.61.
     # Before, with the openings' landmarks 1 mm out from the scan's edge (boundary_margin):
     # L_11AR 1.24 / 2.79 mm, S_7AR 1.36 / 4.09, M_long_arm 2.52 / 6.33, tall_9AT 2.72 /
     # 7.52, petite_7AP 1.83 / 5.01; sleeves 0.0, 0.4, 2.2, 1.4, 0.9 mm high or low; centre back 1.2, 2.8, 6.2,
@@ -505,12 +506,13 @@ def test_sleeve_folds_are_the_bottom_fold_the_top_fold_and_the_sewn_edge_below_t
     ) == sum(len(co.fold_idx[co.fold_kind == k]) for k in (0, 1))
 
 
-def test_upper_width_stretch_is_the_true_faces_stretch():
-    """The stretch across the bolt that the tailoring's widths give the upper
-    body's faces, against the generator's true garment of each scanned size
+def test_width_stretch_is_the_true_faces_stretch():
+    """The stretch across the bolt that the tailoring's widths give the body
+    panels' faces, against the generator's true garment of each scanned size
     (the u stretch of every face, true 3D over the template's, per bolt cm):
     beside the centre back the neckline keeps its width, the sides take the
-    back's change, the fronts go from 前幅 to 抱幅 to the shoulder's."""
+    back's change, the fronts go from 前幅 to 抱幅 to the shoulder's; the
+    skirt's back is 後幅 wide, its front 前幅 at the hem."""
     from kimono_pipeline.sizing import body_dimensions
 
     with np.load(TEMPLATE / "template.npz") as t:
@@ -519,24 +521,32 @@ def test_upper_width_stretch_is_the_true_faces_stretch():
         tdims = json.loads(str(t["dims_json"]))
     co = Corresponder(TV, TF, fp, names, uv, template_dims=tdims)
     upper = co.row_family == 0
-    assert np.array_equal(np.isfinite(co.upper_width_stretch(tdims)), upper)
-    np.testing.assert_allclose(co.upper_width_stretch(tdims)[upper], 1.0, atol=1e-12)
-    assert np.isnan(co.upper_width_stretch(None)).all()
-    # the back half of the upper body lies behind (-z), beside the centre back seam (u from the seam)
+    skirt = np.isfinite(co.skirt_height)
+    body = np.isin(fp, [names.index("migoro_L"), names.index("migoro_R")])
+    assert np.array_equal(np.isfinite(co.width_stretch(tdims)), upper | skirt)
+    assert not (upper & skirt).any() and np.all(body[skirt]) and skirt.sum() > 5000
+    np.testing.assert_allclose(co.width_stretch(tdims)[upper | skirt], 1.0, atol=1e-12)
+    assert np.isnan(co.width_stretch(None)).all()
+    # the back halves lie behind (-z); the upper back beside the centre back seam (u from the seam)
+    zc = TV[TF].mean(axis=1)[:, 2]
     back = co.upper_back
     assert back.sum() == pytest.approx(upper.sum() / 2, rel=0.3) and np.all(upper[back])
-    assert TV[TF[back]].mean(axis=1)[:, 2].mean() < -3 < 3 < TV[TF[upper & ~back]].mean(axis=1)[:, 2].mean()
+    assert zc[back].mean() < -3 < 3 < zc[upper & ~back].mean()
+    assert zc[co.skirt_back].mean() < -3 < 3 < zc[skirt & ~co.skirt_back].mean()
+    assert co.skirt_height[skirt].max() < tdims["kitake"]  # from the hem up, not from the fold
     rows = {r["id"]: r for r in load_manifest(RAW / "manifest.tsv")}
     for sid in rows:
         dims = body_dimensions(rows[sid])
-        got = co.upper_width_stretch(dims)[upper]
+        got = co.width_stretch(dims)
         T = np.load(RAW / sid / "truth" / "correspondence.npy").astype(float)
-        true = (np.linalg.norm(co._jacobian(T), axis=1) / co.J0n)[upper, 0]
-        one = co.stretch_of_dims(dims)[co.group, 0][upper]  # one 肩幅 ratio per piece (NaN: the band)
-        ok = ~np.isnan(one)
-        err, err_one = np.abs(got - true), np.abs(one[ok] - true[ok])
-        # measured over the 13 scans: median 0.0000-0.0088, p95 0.0020-0.0479 (M_long_arm); one
-        # ratio: median 0.0000 (base_9AR) -0.0657, p95 up to 0.1384 (short_wide)
-        assert np.median(err) < 0.01 and np.percentile(err, 95) < 0.05, sid
-        if sid != "base_9AR":
-            assert np.median(err[ok]) < 0.5 * np.median(err_one), sid
+        true = (np.linalg.norm(co._jacobian(T), axis=1) / co.J0n)[:, 0]
+        one = co.stretch_of_dims(dims)[co.group, 0]  # one ratio per piece (NaN: the ohashori band)
+        # measured over the 13 scans, upper body: median 0.0000-0.0093, p95 0.0000-0.0479 (M_long_arm),
+        # one 肩幅 ratio median up to 0.066; skirt: median <= 1e-5, p95 <= 0.0020 (tall_9AT), one ratio
+        # of 前幅 + 後幅 median 0.0017-0.0066, exact where both change alike (base_9AR, M_long_arm)
+        for faces, median, p95 in ((upper, 0.01, 0.05), (skirt, 1e-4, 0.0025)):
+            ok = faces & ~np.isnan(one)
+            err, err_one = np.abs(got - true), np.abs(one - true)
+            assert np.median(err[faces]) < median and np.percentile(err[faces], 95) < p95, sid
+            if np.median(err_one[ok]) > 1e-3:
+                assert np.median(err[ok]) < 0.5 * np.median(err_one[ok]), sid

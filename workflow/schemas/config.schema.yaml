@@ -47,7 +47,7 @@ properties:
       max_surface_distance: {type: number, exclusiveMinimum: 0}
       boundary_margin: {type: number, minimum: 0}
       sized_stretch: {type: boolean}
-      upper_widths: {type: boolean}
+      widths: {type: boolean}
     additionalProperties: false
   parts:
     type: object
