@@ -22,9 +22,9 @@ as-rigid-as-possible steps (Liu et al. 2008 local/global, in both directions):
 
 The UV -> 3D map then stretches by 1.1-1.9 % p95 along warp and weft with
 0.6-1.0 deg of shear, and the vertex error against the garment's truth grows
-by 0.15 mm on average over the fresh bodies, 0.05 mm over the left-out scans,
-0.23 mm at most on one (benchmarks/texture_report.py, from the global UV;
-from the local method's, 1.3-2.1 %, and on three left-out scans 1-23 of its
+by 0.18 mm on average over the fresh bodies, 0.07 mm over the left-out scans,
+0.26 mm at most on one (benchmarks/texture_report.py, from the global UV;
+from the local method's, 1.3-2.1 %, and on some left-out scans up to 21 of its
 flipped triangles stay flipped).
 
 Both system matrices are those of the library's base shape and base UV, so
