@@ -318,7 +318,7 @@ class CorrespondSettings:
     #: the sizing's), but L_11AR's centre back 1.2 -> 2.1 mm off; no scan ->
     #: template pull on the faces of the back neckline: 1.89 / 4.69 mm, 0.52
     #: / 3.27 %; the collar's length sized (1) instead of measured: 衿肩あき
-    #: 1.16 -> 1.62 % mean
+    #: 1.16 -> 1.62 % mean. Needs ``key_rows``; off with ``sized_stretch``
     widths: bool = True
 
 
@@ -624,10 +624,11 @@ class Corresponder:
         self.row_depth, self.row_family = r["face_depth"], r["face_family"]
         self.vertex_depth, self.vertex_family = r["vertex_depth"], r["vertex_family"]
         self.key_depth = r["key_depth"]
-        # the body panels' upper faces on the back (the half of each piece,
-        # either side of its fold, that lies behind: the template faces +z)
-        # and their distance across the bolt from the centre back seam, the
-        # piece's lowest u (the same straight edge is the okumi seam in front)
+        # the body panels' upper faces on the back (of each piece's two halves,
+        # either side of its fold, the one with the lower mean z: the template
+        # faces +z) and their distance across the bolt from the centre back
+        # seam, the piece's lowest u (the same straight edge is the okumi seam
+        # in front)
         self.upper_back = np.zeros(len(self.F), bool)
         self.cloth_u = np.full(len(self.F), np.nan)
         upper = self.row_family == list(KEY_ROW_PIECES).index("migoro")
@@ -1122,7 +1123,8 @@ class Corresponder:
         F = np.asarray(F, np.int64)
         sized = self.stretch_of_dims(dims if s.sized_stretch else None)
         rows, hem_factor = self.key_row_stretch(dims)
-        across = self.width_stretch(dims)
+        # the widths are the sizing's too: off with it (a tailor who strayed from the formulas)
+        across = self.width_stretch(dims if s.sized_stretch else None)
         hem_len = self.hem_len * hem_factor
         # start: the template stretched to the scan's height above the floor
         # (both hems are worn just above it; the girths differ far less)
