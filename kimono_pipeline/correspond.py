@@ -624,39 +624,35 @@ class Corresponder:
         self.row_depth, self.row_family = r["face_depth"], r["face_family"]
         self.vertex_depth, self.vertex_family = r["vertex_depth"], r["vertex_family"]
         self.key_depth = r["key_depth"]
-        # the body panels' upper faces on the back (of each piece's two halves,
-        # either side of its fold, the one with the lower mean z: the template
-        # faces +z) and their distance across the bolt from the centre back
-        # seam, the piece's lowest u (the same straight edge is the okumi seam
-        # in front)
+        # the body panels' faces behind: of each piece's two halves along the
+        # bolt, either side of its fold (the middle of its rectangle in the
+        # template's cutting layout), the one with the lower mean z (the
+        # template faces +z); the upper faces' distance across the bolt from
+        # the centre back seam, the piece's lowest u (the same straight edge is
+        # the okumi seam in front); the skirt faces' height above the hem
+        # along the bolt (a hem at each end of the rectangle)
         self.upper_back = np.zeros(len(self.F), bool)
+        self.skirt_back = np.zeros(len(self.F), bool)
         self.cloth_u = np.full(len(self.F), np.nan)
+        self.skirt_height = np.full(len(self.F), np.nan)
         upper = self.row_family == list(KEY_ROW_PIECES).index("migoro")
+        rects = cutting_layout(self.template_dims).rects
         zc = self.V[self.F].mean(axis=1)[:, 2]
-        for p, name in enumerate(part_names):
-            m = upper & (np.asarray(face_part) == p)
-            if name not in KEY_ROW_PIECES["migoro"] or not m.any():
-                continue
-            side = r["face_sign"][m]
-            back = min((-1.0, 1.0), key=lambda q: zc[m][side == q].mean() if (side == q).any() else np.inf)
-            self.upper_back[np.flatnonzero(m)[side == back]] = True
+        v = self.uv[:, :, 1].mean(axis=1)
+        names = [str(n) for n in part_names]
+        for p in (names.index(n) for n in KEY_ROW_PIECES["migoro"] if n in names):
+            piece = np.asarray(face_part) == p
+            r_p = rects[names[p]]
+            lo, hi = v - r_p.v0, r_p.v0 + r_p.length - v  # along the bolt from either end
+            halves = [piece & (lo < hi), piece & (lo > hi)]
+            back = min(halves, key=lambda h: zc[h].mean() if h.any() else np.inf)
+            self.upper_back |= back & upper
+            self.skirt_back |= back & skirt
+            m = piece & upper
             u = self.uv[m, :, 0]
             self.cloth_u[m] = u.mean(axis=1) - u.min()
-        # the body panels' skirt faces: behind or in front, and their height
-        # above the hem along the bolt (from the nearer end of the piece's
-        # rectangle in the template's cutting layout: a hem at each end)
-        self.skirt_back = np.zeros(len(self.F), bool)
-        self.skirt_height = np.full(len(self.F), np.nan)
-        rects = cutting_layout(self.template_dims).rects
-        v = self.uv[:, :, 1].mean(axis=1)
-        for p, name in enumerate(part_names):
-            idx = np.flatnonzero(skirt & (np.asarray(face_part) == p))
-            if name not in KEY_ROW_PIECES["migoro"] or not len(idx):
-                continue
-            lo, hi = v[idx] - rects[name].v0, rects[name].v0 + rects[name].length - v[idx]
-            self.skirt_height[idx] = np.minimum(lo, hi)
-            for end in (lo < hi, lo >= hi):
-                self.skirt_back[idx[end]] = end.any() and zc[idx[end]].mean() < 0.0
+            m = piece & skirt
+            self.skirt_height[m] = np.minimum(lo, hi)[m]
 
     def _init_hems(self) -> None:
         """The edges along :attr:`CorrespondSettings.hem_openings` (and the
@@ -945,8 +941,9 @@ class Corresponder:
         (M_long_arm: 0.98-1.02 beside the centre back, 1.15-1.16 at its sides
         and 1.15-1.16 in front at the fold, where this gives 1.00 and 1.151).
         Below the ohashori fold, the skirt's back is 後幅 wide, its front 前幅
-        at the hem, widening along the same side seam (the true median within
-        0.0012 of this on every scan; one ratio of their sums, 0.003-0.016).
+        at the hem, widening along the same side seam (the true stretch of the
+        skirt's faces within median 1e-5, p95 0.002 of this on every scan; of
+        one ratio of their sums, median 0.0017-0.0066).
 
         Returns
         -------
