@@ -2,7 +2,7 @@
 
 Run: .venv/bin/python benchmarks/pattern_study.py [--only ID,ID]   (after ``snakemake --cores 2``)
 
-The virtual scanner colours each scan with the bolt's yagasuri print (6 cm
+The virtual scanner colours each scan with the bolt's print (yagasuri: 6 cm
 columns, 8 cm repeat). A print locates the cloth where the surface is smooth:
 a patch of the scan matched against the print at the cloth coordinates
 (u, v, bolt cm) its vertices should have gives the offset, in the cloth, of
@@ -32,6 +32,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from kimono_pipeline.manifest import load_manifest
+from kimono_pipeline.scanner import ScannerSettings
 from kimono_pipeline.texture import bolt_color
 
 sys.path.insert(0, str(Path(__file__).parent))
@@ -46,14 +47,16 @@ SAMPLES = np.array(
      [0.2, 0.2, 0.6], [0.5, 0.5, 0], [0, 0.5, 0.5], [0.5, 0, 0.5]]
 )  # fmt: skip
 PATCH_CM, PATCHES = 6.0, 100
-BLUR_CM = 0.35  # the scan's colours are its samples' averaged over ~1 voxel
+#: the print the virtual scanner colours the garment with (meta.yaml does not say)
+PATTERN = ScannerSettings().pattern
+BLUR_CM = 0.35  # a scan vertex's colour is its samples' average over about a voxel (0.3 cm)
 
 
 def printed(uv):
     """Luminance of the print at ``uv`` ((k, 2) bolt cm), blurred as a scan's colours are."""
     ang = np.linspace(0, 2 * np.pi, 8, endpoint=False)
     off = np.r_[[[0.0, 0.0]], BLUR_CM * np.c_[np.cos(ang), np.sin(ang)]]
-    return np.mean([bolt_color(uv + o, "yagasuri") @ LUMINANCE for o in off], axis=0)
+    return np.mean([bolt_color(uv + o, PATTERN) @ LUMINANCE for o in off], axis=0)
 
 
 class Scan:
