@@ -59,23 +59,32 @@ def printed(uv):
     return np.mean([bolt_color(uv + o, PATTERN) @ LUMINANCE for o in off], axis=0)
 
 
-class Scan:
-    def __init__(self, ply):
-        m = trimesh.load(ply, process=False)
-        self.V, self.F = np.asarray(m.vertices, float), np.asarray(m.faces)
-        self.lum = (np.asarray(m.visual.vertex_colors)[:, :3] / 255.0) @ LUMINANCE
+class Surface:
+    """A triangle mesh ``V`` (n, 3), ``F`` (m, 3) to look values up on at its closest points."""
+
+    def __init__(self, V, F):
+        self.V, self.F = np.asarray(V, float), np.asarray(F)
         self.scene = o3d.t.geometry.RaycastingScene()
         self.scene.add_triangles(
             o3d.core.Tensor(self.V.astype(np.float32)), o3d.core.Tensor(self.F.astype(np.uint32))
         )
 
     def closest(self, P):
+        """Face (k,) int and barycentric weights (k, 3) of the closest point to each of ``P`` (k, 3)."""
         a = self.scene.compute_closest_points(o3d.core.Tensor(P.astype(np.float32)))
-        return a["primitive_ids"].numpy().astype(int), a["primitive_uvs"].numpy().astype(float)
+        b = a["primitive_uvs"].numpy().astype(float)
+        return a["primitive_ids"].numpy().astype(int), np.c_[1 - b.sum(axis=1), b]
+
+
+class Scan(Surface):
+    def __init__(self, ply):
+        m = trimesh.load(ply, process=False)
+        super().__init__(m.vertices, m.faces)
+        self.lum = (np.asarray(m.visual.vertex_colors)[:, :3] / 255.0) @ LUMINANCE
 
     def colour(self, P):
-        f, b = self.closest(P)
-        return (self.lum[self.F[f]] * np.c_[1 - b.sum(axis=1), b]).sum(axis=1)
+        f, w = self.closest(P)
+        return (self.lum[self.F[f]] * w).sum(axis=1)
 
 
 def patch_offsets(Q, part, observed, centres):
@@ -118,7 +127,8 @@ def study(sid, template):
     def agreement(shift):
         return np.corrcoef(scan.colour(P_ours + shift), expected)[0, 1]
 
-    shift, best = np.zeros(3), agreement(np.zeros(3))
+    shift = np.zeros(3)
+    best = unshifted = agreement(shift)
     for step in (0.2, 0.1, 0.05):
         for _ in range(2):
             for axis in range(3):
@@ -132,18 +142,15 @@ def study(sid, template):
     at_truth = [patch_offsets(Q, part, scan.colour(P_true + s), centres) for s in (np.zeros(3), shift)]
     # the true cloth coordinate where each of our samples lies: the truth's
     # surface at the sample's closest point on it, in the sample's own piece
-    sc = o3d.t.geometry.RaycastingScene()
-    sc.add_triangles(o3d.core.Tensor(true.astype(np.float32)), o3d.core.Tensor(F.astype(np.uint32)))
-    a = sc.compute_closest_points(o3d.core.Tensor(P_ours.astype(np.float32)))
-    f, b = a["primitive_ids"].numpy().astype(int), a["primitive_uvs"].numpy().astype(float)
-    err = np.einsum("ij,ijk->ik", np.c_[1 - b.sum(axis=1), b], uv[f]) - Q
+    f, w = Surface(true, F).closest(P_ours)
+    err = np.einsum("ij,ijk->ik", w, uv[f]) - Q
     same = fp[f] == part
     e = 10 * np.linalg.norm(err[same], axis=1)
     est = patch_offsets(Q, part, scan.colour(P_ours + shift), centres)
     ok = same[centres]
     miss = 10 * np.linalg.norm(est[ok] - err[centres[ok]], axis=1)
     print(
-        f"{sid:12s} colour offset {np.round(10 * shift, 1)} mm (agreement {agreement(np.zeros(3)):.3f} -> "
+        f"{sid:12s} colour offset {np.round(10 * shift, 1)} mm (agreement {unshifted:.3f} -> "
         f"{best:.3f})  patch at truth {10 * np.median(np.linalg.norm(at_truth[0], axis=1)):.1f} -> "
         f"{10 * np.median(np.linalg.norm(at_truth[1], axis=1)):.1f} mm  cloth error {np.median(e):.1f} / "
         f"{np.percentile(e, 95):.1f} mm, patch estimate off by {np.median(miss):.1f} mm",
