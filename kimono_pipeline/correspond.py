@@ -31,7 +31,8 @@ any closest-point method), so the garment's own openings anchor it:
    fall on the scan's border; a scan -> template pull moves template edges out
    to where the scan continues. The opening loops are soft landmarks (closest
    point on their labelled scan boundary, moved out along the scan by the
-   margin a scanned open edge falls short of the cloth's), except where the opening is
+   margin a scanned open edge falls short of the cloth's; they pull along the
+   surface only, since a scanned edge curls in), except where the opening is
    narrower than the scanner resolves and at the back of the neckline, where
    the scan's edge is not the collar's. The sleeves' bottom folds
    and their sewn edges below the cuffs, which the scan loses, are pushed out
@@ -123,6 +124,17 @@ class CorrespondSettings:
     #: 5.22); M_long_arm's centre back stays 1.4 cm short above the fold
     tangential: float = 0.0
     landmark_weight: float = 10.0
+    #: weight of the landmarks' pull along the fit's normal (1: the whole
+    #: offset to the scan's edge; 0: along the surface only). A scanned open
+    #: edge curls in: every opening loop came out 0.4-3.2 mm inside the true
+    #: surface (medians on S_7AR, S_narrow, petite_7AP, M_long_arm: hem 1.4-1.9
+    #: mm, the ohashori fold's edge 2.2-3.2, cuffs 1.0-2.0), and the girths
+    #: measured along them short (前幅 -0.55 %, 袖付 -0.57 % mean). The edge
+    #: says where the cloth ends along the surface; the surface beside it how
+    #: far out it lies. 13 shipped scans, mean / p95, dimensions mean / max:
+    #: 1 -> 0: 1.89 / 4.67 mm, 0.50 / 3.62 % -> 1.89 / 4.66 mm, 0.46 / 3.53 %
+    #: (hem 0.6-0.7 mm inside, fold 1.0-1.4; 0.5: 1.88 / 4.67 mm, 0.49 / 3.59 %)
+    landmark_normal: float = 0.0
     landmark_openings: tuple = OPENINGS
     part_stretch_range: tuple = (0.8, 1.25)  # u/v stretch of a part the ASAP rest allows (needs uv)
     #: cm, template frame: where the ohashori's outer layer meets the bodice on
@@ -1174,14 +1186,19 @@ class Corresponder:
             parts[k] = parts[k][self.V[parts[k], 2] >= z.min() + s.neck_back_reach]
         lm_idx = np.concatenate(parts)
 
-        def landmarks(X, reject):
+        def landmarks(X, reject, N=None):
             """Targets of the landmark rows: the closest point on the opening's
-            scan boundary; a vertex with none within ``reject`` stays where it is."""
+            scan boundary, its offset along the normals ``N`` ((n, 3), the fit's)
+            weighted by ``landmark_normal``; a vertex with none within
+            ``reject`` stays where it is."""
             out = []
             for i, n in zip(parts, names, strict=True):
                 q = closest_on_segments(X[i], *segs[n])
                 far = np.linalg.norm(q - X[i], axis=1) > reject
                 q[far] = X[i][far]
+                if N is not None:
+                    off = np.einsum("ij,ij->i", q - X[i], N[i])
+                    q -= (1.0 - s.landmark_normal) * off[:, None] * N[i]
                 out.append(q)
             return np.concatenate(out)
 
@@ -1262,7 +1279,7 @@ class Corresponder:
                 b = b + s.damping * X
                 if self.uv is not None:
                     rest = self._part_rest(X, sized, rows, across)
-                rhs = ws * self._asap_rhs(X, *rest) + b + s.landmark_weight * (S.T @ landmarks(X, reject))
+                rhs = ws * self._asap_rhs(X, *rest) + b + s.landmark_weight * (S.T @ landmarks(X, reject, Nt))
                 rhs = rhs + s.hem_weight * self._hem_rhs(X, hem_len)
                 if fold_on:
                     rhs = rhs + Sf.T @ self._fold_targets(X, scan_tree, V, s.fold_reach)[on_fold]

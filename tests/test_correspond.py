@@ -29,6 +29,7 @@ from kimono_pipeline.correspond import (
     scan_boundary_segments,
     smooth_loop,
     template_openings,
+    vertex_normals,
 )
 from kimono_pipeline.io import write_ply, write_text
 from kimono_pipeline.manifest import load_manifest
@@ -173,7 +174,11 @@ def test_template_openings_are_the_garment_openings():
 def test_correspondence_error_against_truth(
     tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm, centre_back_mm, surface_cm
 ):
-    # measured (benchmarks/correspond_report.py) with the body panels' widths (widths) and the back of the
+    # measured (benchmarks/correspond_report.py) with the landmarks pulling along the surface only
+    # (landmark_normal 0): L_11AR 1.00 / 2.36 mm, S_7AR 1.17 / 3.68, M_long_arm 2.27 / 5.85, tall_9AT
+    # 2.45 / 7.21, petite_7AP 1.56 / 4.61; sleeves -0.1, -0.4, 2.1, 1.4, -0.4 mm high or low; centre back
+    # 1.0, 2.6, 5.4, 6.7, 2.2 mm.
+    # Before, onto the scan's edge, with the body panels' widths (widths) and the back of the
     # neckline 2.5 cm wide: L_11AR 1.03 / 2.48 mm, S_7AR 1.18 / 3.85, M_long_arm 2.27 / 5.92, tall_9AT
     # 2.45 / 6.98, petite_7AP 1.57 / 4.61.
     # Before, with the openings' landmarks 1 mm out from the scan's edge (boundary_margin):
@@ -232,6 +237,17 @@ def test_correspondence_error_against_truth(
     ]
     assert sized["eri"][1] is None and sized["sode_L"][1] == 1.0  # the collar's length: measured
     assert json.loads((tmp_path / "x.json").read_text())["unit"] == "cm"
+    # a scanned open edge curls in; its landmarks pull along the surface only (landmark_normal 0): the
+    # loops' median offset along the true normals, mm (+: outside), on these five scans: hem -0.48 to
+    # -0.69, the ohashori fold's edge -0.92 to -1.44, cuffs -0.27 to +0.57; pulled onto the scan's edge
+    # (landmark_normal 1): -1.39 to -1.53, -2.21 to -3.22 and -1.08 to -2.02
+    with np.load(TEMPLATE / "template.npz") as t:
+        op = template_openings(t["V"], t["F"], t["face_part"], names)
+        off = 10.0 * np.einsum("ij,ij->i", X - true, vertex_normals(true, t["F"]))
+    assert -1.0 < np.median(off[op["hem"]]) < 0.5
+    assert -1.8 < np.median(off[op["fold"]]) < 0.5
+    for side in "LR":
+        assert abs(np.median(off[op[f"cuff_{side}"]])) < 0.9, side
     # the openings the sizing makes the same in every size, measured on the corresponded mesh:
     # within 0.5 % on these three scans; 5-18 % short while the scan's closed ends pulled them in
     with np.load(TEMPLATE / "template.npz") as t:
