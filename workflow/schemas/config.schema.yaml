@@ -46,6 +46,7 @@ properties:
         contains: {const: hem}
       max_surface_distance: {type: number, exclusiveMinimum: 0}
       boundary_margin: {type: number, minimum: 0}
+      landmark_normal: {type: number, minimum: 0, maximum: 1}
       sized_stretch: {type: boolean}
       widths: {type: boolean}
     additionalProperties: false
