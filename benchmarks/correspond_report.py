@@ -8,7 +8,8 @@ the registration (so the registration's own error does not count), the distance
 of the corresponded vertices to the scan (mm), and the relative error of every
 3D edge-set dimension against truth/dimensions.json. Targets (issue 3):
 correspondence mean <= 3 mm, p95 <= 8 mm, surface distance mean <= 1 mm,
-dimensions within 0.5 % mean and 1 % max, <= 20 s per scan.
+dimensions within 0.5 % mean and 1 % max, <= 20 s per scan, on every scan (the
+summary says how many scans miss each).
 
 ``--nricp ID`` also runs trimesh.registration.nricp_sumner (default steps) on
 the same registered scan and truth, from the same affine-free start (the
@@ -95,14 +96,26 @@ def main():
     print(
         f"over {len(rows)} scans: correspondence mean {r[:, 0].mean():.2f} mm"
         f" (worst scan {r[:, 0].max():.2f}),"
-        f" p95 {r[:, 1].mean():.2f} (worst {r[:, 1].max():.2f}), surface {r[:, 2].mean():.2f} mm,"
-        f" dims mean {r[:, 3].mean():.2f}%, max {r[:, 4].max():.2f}%; time median {np.median(times):.1f} s"
+        f" p95 {r[:, 1].mean():.2f} (worst {r[:, 1].max():.2f}), surface {r[:, 2].mean():.2f} mm"
+        f" (worst {r[:, 2].max():.2f}), dims mean {r[:, 3].mean():.2f}% (worst {r[:, 3].max():.2f}),"
+        f" max {r[:, 4].max():.2f}%; time median {np.median(times):.1f} s"
     )
+    # the issue asks every figure of every scan: how many scans miss each
+    for label, col, limit in (
+        ("correspondence mean > 3 mm", 0, 3.0),
+        ("p95 > 8 mm", 1, 8.0),
+        ("surface > 1 mm", 2, 1.0),
+        ("dims mean > 0.5 %", 3, 0.5),
+        ("dims max > 1 %", 4, 1.0),
+    ):
+        print(f"scans with {label}: {int((r[:, col] > limit).sum())} of {len(rows)}")
     for name, value in (
         ("correspondence_mean_mm", r[:, 0].mean()),
         ("correspondence_p95_mm", r[:, 1].mean()),
         ("surface_mean_mm", r[:, 2].mean()),
+        ("surface_mean_mm_worst_scan", r[:, 2].max()),
         ("dims_mean_pct", r[:, 3].mean()),
+        ("dims_mean_pct_worst_scan", r[:, 3].max()),
         ("dims_max_pct", r[:, 4].max()),
         ("correspond_s_median", np.median(times)),
     ):
