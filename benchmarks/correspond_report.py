@@ -9,7 +9,10 @@ of the corresponded vertices to the scan (mm), and the relative error of every
 3D edge-set dimension against truth/dimensions.json. Targets (issue 3):
 correspondence mean <= 3 mm, p95 <= 8 mm, surface distance mean <= 1 mm,
 dimensions within 0.5 % mean and 1 % max, <= 20 s per scan, on every scan (the
-summary says how many scans miss each).
+summary says how many scans miss each). Under each scan, every dimension more
+than 0.8 % off: its length error against the truth's correspondence and how much
+of it the edge set's ends make by lying off their true places along the line
+(the rest is the line's shape: wiggles, the offset off the surface).
 
 ``--nricp ID`` also runs trimesh.registration.nricp_sumner (default steps) on
 the same registered scan and truth, from the same affine-free start (the
@@ -27,9 +30,9 @@ import trimesh
 import yaml
 
 from kimono_pipeline.clean import run as clean
-from kimono_pipeline.correspond import Corresponder
+from kimono_pipeline.correspond import Corresponder, _chains
 from kimono_pipeline.manifest import load_manifest
-from kimono_pipeline.measure import UV_EDGE_SETS, dimensions
+from kimono_pipeline.measure import EDGE_SET_SCALE, UV_EDGE_SETS, dimensions
 from kimono_pipeline.register import run as register
 from kimono_pipeline.sizing import body_dimensions, sizing_options
 
@@ -47,6 +50,17 @@ def errors(X, true, edges, true_dims):
     md = dimensions(X, edges)
     rel = {k: 100.0 * abs(md[k] / true_dims[k] - 1.0) for k in md}
     return e, rel
+
+
+def ends_slide(X, true, edges) -> float:
+    """How much of an edge set's length error (cm) its chains' ends make by
+    lying off their true places along the chain (the true end tangents)."""
+    slide = 0.0
+    for c in _chains(edges):
+        ta, tb = true[c[1]] - true[c[0]], true[c[-1]] - true[c[-2]]
+        slide += (X[c[-1]] - true[c[-1]]) @ (tb / np.linalg.norm(tb))
+        slide -= (X[c[0]] - true[c[0]]) @ (ta / np.linalg.norm(ta))
+    return slide
 
 
 def main():
@@ -90,6 +104,15 @@ def main():
                 f"max {rel[worst]:.2f}% ({worst})  openings {','.join(fig['openings_used'])}",
                 flush=True,
             )
+            for k in sorted(rel, key=lambda k: -rel[k]):
+                if rel[k] > 0.8:  # where the error comes from: the ends along the chain, or its shape
+                    scale = EDGE_SET_SCALE.get(k, 1.0)
+                    err = 10.0 * (dimensions(X, {k: edges[k]})[k] - dimensions(true, {k: edges[k]})[k])
+                    slide = 10.0 * scale * ends_slide(X, true, edges[k])
+                    print(
+                        f"  {k:12s} {rel[k]:5.2f}% off: length {err:+5.1f} mm against the truth's"
+                        f" correspondence, {slide:+5.1f} of it from the ends along the line"
+                    )
             if sid == a.nricp:
                 nricp(TV, TF, V, F, true, edges, true_dims, times[-1], e, rel)
     r = np.array(rows)
