@@ -84,25 +84,76 @@ def test_scan_surface_matches_the_posed_truth_within_noise():
     assert pose["scale"] == 10.0 and R[1, 1] > np.cos(np.radians(5.01))
 
 
+#: cm: how far a regenerated float may lie from the shipped one. The generator's
+#: floats change in their last bits with the CPU (numpy's SIMD paths): on an AMD
+#: EPYC the template's V came out up to 3.5e-12 cm off the shipped (made on another
+#: machine) on 16164 of 38196 coordinates, the base scan's truth 6.7e-14 cm on 26
+FLOAT_ATOL = 1e-9
+
+
+def _same_floats(a, b, what):
+    """``a`` and ``b`` (arrays, JSON values) equal, floats within FLOAT_ATOL."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and a.keys() == b.keys(), what
+        for k in a:
+            _same_floats(a[k], b[k], f"{what}/{k}")
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), what
+        for k, (x, y) in enumerate(zip(a, b, strict=True)):
+            _same_floats(x, y, f"{what}[{k}]")
+    elif isinstance(a, float) or (isinstance(a, np.ndarray) and a.dtype.kind == "f"):
+        assert (
+            np.shape(a) == np.shape(b) and np.abs(np.asarray(a) - np.asarray(b)).max(initial=0) <= FLOAT_ATOL
+        ), what
+    elif isinstance(a, np.ndarray) and a.dtype.kind == "U" and a.ndim == 0 and str(a)[:1] in "{[":
+        _same_floats(json.loads(str(a)), json.loads(str(b)), what)
+    elif isinstance(a, np.ndarray):
+        assert a.dtype == b.dtype and np.array_equal(a, b), what
+    else:
+        assert a == b, what
+
+
 def test_shipped_files_are_what_the_generator_makes(tmp_path):
-    """`kimono-pipeline make-raw-scans` regenerates the shipped files byte-identically
-    (checked here for the template and the base scan; the command does all 13)."""
+    """`kimono-pipeline make-raw-scans` regenerates the shipped files (checked here
+    for the template and the base scan; the command does all 13): byte for byte where
+    no float is involved and on the same machine, the floats within FLOAT_ATOL on
+    another CPU, and the scan, a Poisson reconstruction of noisy samples, as a surface."""
+    import open3d as o3d
+
     from kimono_pipeline.garment import build_kimono, make_spec
     from kimono_pipeline.synth import BASE, TEMPLATE_EDGE, base_dims, run_synth, write_template
 
     d = base_dims()
     k = build_kimono(d, spec=make_spec(d, edge=TEMPLATE_EDGE))
-    write_template(tmp_path / "template", k)
+    for out in ("template", "again"):
+        write_template(tmp_path / out, k)
     for name in ("template.npz", "template.obj", "template.json"):
+        # deterministic: the same bytes twice on this machine
+        assert (tmp_path / "template" / name).read_bytes() == (tmp_path / "again" / name).read_bytes()
+    for name in ("template.obj", "template.json"):
         assert (tmp_path / "template" / name).read_bytes() == (RAW / "template" / name).read_bytes()
-    run_synth(BASE, seed=1000, out=tmp_path / BASE["id"], spec=k.spec, scan_id=BASE["id"])
-    for rel in (
-        "scan.ply",
-        "meta.yaml",
-        "truth/correspondence.npy",
-        "truth/uv_corners.npy",
-        "truth/pose.json",
-        "truth/dimensions.json",
-        "truth/kimono_surface.ply",
+    with (
+        np.load(tmp_path / "template" / "template.npz") as a,
+        np.load(RAW / "template" / "template.npz") as b,
     ):
-        assert (tmp_path / BASE["id"] / rel).read_bytes() == (RAW / BASE["id"] / rel).read_bytes(), rel
+        assert a.files == b.files
+        for f in b.files:
+            _same_floats(a[f], b[f], f"template.npz:{f}")
+    run_synth(BASE, seed=1000, out=tmp_path / BASE["id"], spec=k.spec, scan_id=BASE["id"])
+    new, old = tmp_path / BASE["id"], RAW / BASE["id"]
+    for rel in ("meta.yaml", "truth/uv_corners.npy", "truth/pose.json", "truth/dimensions.json"):
+        assert (new / rel).read_bytes() == (old / rel).read_bytes(), rel
+    _same_floats(np.load(new / "truth/correspondence.npy"), np.load(old / "truth/correspondence.npy"), "corr")
+    a, b = (trimesh.load(x / "truth/kimono_surface.ply", process=False) for x in (new, old))
+    assert np.array_equal(a.faces, b.faces)
+    _same_floats(np.asarray(a.vertices, float), np.asarray(b.vertices, float), "kimono_surface.ply")
+    # the scan (mm): on the AMD EPYC 62996 vertices against the shipped 62997, its
+    # vertices 0.003 mm from the shipped surface on average, p99 0.055, 1.2 at most
+    a, b = (trimesh.load(x / "scan.ply", process=False) for x in (new, old))
+    assert abs(len(a.vertices) - len(b.vertices)) <= 1e-3 * len(b.vertices)
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(
+        o3d.core.Tensor(np.asarray(b.vertices, np.float32)), o3d.core.Tensor(np.asarray(b.faces, np.uint32))
+    )
+    dist = scene.compute_distance(o3d.core.Tensor(np.asarray(a.vertices, np.float32))).numpy()
+    assert dist.mean() < 0.02 and np.percentile(dist, 99) < 0.2
