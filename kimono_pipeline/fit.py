@@ -236,6 +236,7 @@ class Fitter:
         from .measure import dimensions  # noqa: PLC0415
 
         self._row_base_dims = dimensions(self.base, self._row_edges)
+        self._row_D_base = self.row_D @ self.base  # the base's derivative along the depth
 
     def _row_shift(self, target: dict) -> np.ndarray | None:
         """(n,) cm: each vertex's move along its depth from the template's rows to
@@ -259,7 +260,7 @@ class Fitter:
         from .measure import dimensions  # noqa: PLC0415
 
         a = self._row_base_dims
-        b = dimensions(self._to_rows(self.base, shift), self._row_edges)
+        b = dimensions(self.base + shift[:, None] * self._row_D_base, self._row_edges)  # move_rows(base)
         return np.array([a[d] / b[d] for d in self.dim_names])
 
     def tailoring(self, body: dict) -> dict:
@@ -280,8 +281,8 @@ class Fitter:
         self.U = np.unique(E)  # edge-set vertices
         rhs = np.zeros((n, len(self.U)))
         rhs[self.U, np.arange(len(self.U))] = 1.0
-        self.Z = spla.splu(K).solve(rhs)  # (n, u): response of every vertex to a push at U
-        self.ZUU = self.Z[self.U]
+        Z = spla.splu(K).solve(rhs)  # (n, u): response of every vertex to a push at U
+        self.ZUU = Z[self.U]
         self.slot = np.searchsorted(self.U, E)  # (e, 2) edge ends as columns of Z
         e = np.arange(len(E))
         self.Pab = sp.csr_matrix(
@@ -291,6 +292,22 @@ class Fitter:
             ),
             shape=(len(E), len(self.U)),
         )
+        # what the Gauss-Newton steps need, in edge space: C = P_ab Z_UU P_ab^T,
+        # how an edge vector answers a push along another
+        sa, sb = self.slot[:, 0], self.slot[:, 1]
+        Za, Zb = self.ZUU[sa], self.ZUU[sb]
+        self._C = Za[:, sa] - Za[:, sb] - Zb[:, sa] + Zb[:, sb]  # (e, e)
+        self._PabT = self.Pab.T.tocsr()  # (u, e)
+        # K couples no two pieces of cloth (its inverse is block-diagonal like it),
+        # so Z is zero between them: keep only its blocks (vertices of the piece,
+        # its columns of U, Z^T of both, row-major), half of Z on the template
+        from .measure import vertex_components  # noqa: PLC0415
+
+        comp = vertex_components(F, n)
+        self._Z_blocks = []
+        for c in np.unique(comp[self.U]):
+            rows, cols = np.flatnonzero(comp == c), np.flatnonzero(comp[self.U] == c)
+            self._Z_blocks.append((rows, cols, np.ascontiguousarray(Z[np.ix_(rows, cols)].T)))
 
     def correct(self, X: np.ndarray, target: np.ndarray) -> np.ndarray:
         """The smoothest change of ``X`` ((n, 3) cm) that gives every edge set its ``target`` length.
@@ -300,23 +317,27 @@ class Fitter:
         The lengths depend on the edge-set vertices only, so the steps are taken
         there and spread to the whole mesh once, at the end.
         """
-        XU = X[self.U].copy()
-        push = np.zeros((len(self.U), 3))
-        a, b = self.slot[:, 0], self.slot[:, 1]
+        XU = X[self.U]
+        x = XU[self.slot[:, 0]] - XU[self.slot[:, 1]]  # (e, 3) edge vectors
+        C, S = self._C, self.S
+        push = np.zeros_like(x)  # the pushes J^T mu, summed, in edge space
         for _ in range(self.settings.correction_iterations):
-            x = XU[a] - XU[b]
             length = np.linalg.norm(x, axis=1)
             u = x / length[:, None]
-            r = self.S @ length - target
-            # J_c = S diag(u_c) (P_a - P_b): the Jacobian of the lengths, per coordinate
-            J = [(self.S @ sp.diags(u[:, c]) @ self.Pab).toarray() for c in range(3)]
-            M = sum(Jc @ self.ZUU @ Jc.T for Jc in J)
+            r = S @ length - target
+            # J_c = S diag(u_c) (P_a - P_b), the Jacobian of the lengths per coordinate:
+            # sum_c J_c Z_UU J_c^T = S (C o u u^T) S^T
+            M = (S @ (S @ (C * (u @ u.T))).T).T
             # 裄 = 肩幅 + 袖幅 on the same edges: the rows are dependent but consistent
             mu = np.linalg.solve(M + 1e-9 * np.trace(M) / len(M) * np.eye(len(M)), -r)
-            Y = np.column_stack([Jc.T @ mu for Jc in J])  # (u, 3)
-            XU += self.ZUU @ Y
-            push += Y
-        return X + self.Z @ push
+            y = u * (S.T @ mu)[:, None]  # (e, 3): the step's push, P_ab^T y at the vertices U
+            x = x + C @ y
+            push += y
+        push = self._PabT @ push  # (u, 3) at the vertices U
+        dX = np.zeros((len(X), 3))
+        for rows, cols, ZT in self._Z_blocks:  # Z @ push, piece by piece
+            dX[rows] = (push[cols].T @ ZT).T
+        return X + dX
 
     # ------------------------------------------------------------------ pieces
     def prior_weights(self, body: np.ndarray) -> np.ndarray:
@@ -338,8 +359,9 @@ class Fitter:
 
     def shape(self, W: np.ndarray) -> np.ndarray:
         """(n, 3) blended vertices for weights ``W`` (K, T), cm."""
-        w = self.M @ W  # (n, T)
-        return self.base + np.einsum("vt,tvc->vc", w, self.D)
+        # sum_k M[:, k] (sum_t W[k, t] D_t): one product with the offsets, then the parts' blend
+        P = (W @ self.D.reshape(self.T, -1)).reshape(self.K, -1, 3)  # (K, n, 3)
+        return self.base + (self.M.T[:, :, None] * P).sum(axis=0)
 
     def check_body(self, body: np.ndarray) -> list:
         """Measurements outside the library's range: [] inside; raises beyond the limit."""
