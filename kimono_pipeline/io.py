@@ -56,9 +56,11 @@ def _json_default(o):
 
 def round_floats(obj, ndigits: int = 9):
     """``obj`` with every float rounded: figures from multithreaded libraries
-    (open3d's ICP sums in parallel) then come out byte-identical run to run."""
+    (open3d's ICP sums in parallel) then come out byte-identical run to run;
+    a zero is written without its sign (a residual of -1e-14 and one of +1e-14
+    are the same figure)."""
     if isinstance(obj, float | np.floating):
-        return round(float(obj), ndigits)
+        return round(float(obj), ndigits) + 0.0
     if isinstance(obj, dict):
         return {k: round_floats(v, ndigits) for k, v in obj.items()}
     if isinstance(obj, list | tuple):

@@ -17,7 +17,7 @@ from kimono_pipeline import edge_sets as es
 from kimono_pipeline import library, parts
 from kimono_pipeline.constants import EDGE_SET_TEMPLATE_RTOL
 from kimono_pipeline.gltf import glb_bytes, split_by_uv
-from kimono_pipeline.io import load_template, write_ply
+from kimono_pipeline.io import load_template, round_floats, write_ply
 from tests.conftest import ROOT
 
 JS = ROOT / "tests" / "js"
@@ -307,3 +307,10 @@ def test_cli_builds_parts_and_edge_sets_and_names_missing_scans(tmp_path):
         "run correspond-scan for scan base_9AR first"
     )
     assert not (tmp_path / "lib").exists()
+
+
+def test_figures_are_rounded_and_a_zero_has_no_sign():
+    # a fit's residual of -1e-14 or +1e-14 is the same figure: the same bytes either way
+    got = round_floats({"a": -1e-14, "b": [np.float32(0.1234567891234), 2.5e-10], "c": -3.0000000004, "n": 3})
+    assert json.dumps(got) == '{"a": 0.0, "b": [0.123456791, 0.0], "c": -3.0, "n": 3}'
+    assert json.dumps(round_floats(1e-14)) == json.dumps(round_floats(-1e-14))
