@@ -277,12 +277,25 @@ class Fitter:
         A = sp.coo_matrix((np.ones(len(he)), (he[:, 0], he[:, 1])), shape=(n, n)).tocsr()
         A = ((A + A.T) > 0).astype(np.float64)
         L = sp.diags(np.asarray(A.sum(axis=1)).ravel()) - A
-        K = (L.T @ L + self.settings.correction_epsilon * sp.eye(n)).tocsc()
+        K = (L.T @ L + self.settings.correction_epsilon * sp.eye(n)).tocsr()
         self.U = np.unique(E)  # edge-set vertices
-        rhs = np.zeros((n, len(self.U)))
-        rhs[self.U, np.arange(len(self.U))] = 1.0
-        Z = spla.splu(K).solve(rhs)  # (n, u): response of every vertex to a push at U
-        self.ZUU = Z[self.U]
+        # K couples no two pieces of cloth, so its inverse is block-diagonal like
+        # it: Z (n, u), the response of every vertex to a push at U, is solved and
+        # kept piece by piece (vertices of the piece, its columns of U, Z^T of
+        # both, row-major), half of the whole Z on the template and half the work
+        from .measure import vertex_components  # noqa: PLC0415
+
+        comp = vertex_components(F, n)
+        self.ZUU = np.zeros((len(self.U), len(self.U)))
+        self._Z_blocks = []
+        for c in np.unique(comp[self.U]):
+            rows, cols = np.flatnonzero(comp == c), np.flatnonzero(comp[self.U] == c)
+            at = np.searchsorted(rows, self.U[cols])  # the columns' vertices among the rows
+            rhs = np.zeros((len(rows), len(cols)))
+            rhs[at, np.arange(len(cols))] = 1.0
+            Zc = spla.splu(K[rows][:, rows].tocsc()).solve(rhs)
+            self.ZUU[np.ix_(cols, cols)] = Zc[at]
+            self._Z_blocks.append((rows, cols, np.ascontiguousarray(Zc.T)))
         self.slot = np.searchsorted(self.U, E)  # (e, 2) edge ends as columns of Z
         e = np.arange(len(E))
         self.Pab = sp.csr_matrix(
@@ -298,16 +311,6 @@ class Fitter:
         Za, Zb = self.ZUU[sa], self.ZUU[sb]
         self._C = Za[:, sa] - Za[:, sb] - Zb[:, sa] + Zb[:, sb]  # (e, e)
         self._PabT = self.Pab.T.tocsr()  # (u, e)
-        # K couples no two pieces of cloth (its inverse is block-diagonal like it),
-        # so Z is zero between them: keep only its blocks (vertices of the piece,
-        # its columns of U, Z^T of both, row-major), half of Z on the template
-        from .measure import vertex_components  # noqa: PLC0415
-
-        comp = vertex_components(F, n)
-        self._Z_blocks = []
-        for c in np.unique(comp[self.U]):
-            rows, cols = np.flatnonzero(comp == c), np.flatnonzero(comp[self.U] == c)
-            self._Z_blocks.append((rows, cols, np.ascontiguousarray(Z[np.ix_(rows, cols)].T)))
 
     def correct(self, X: np.ndarray, target: np.ndarray) -> np.ndarray:
         """The smoothest change of ``X`` ((n, 3) cm) that gives every edge set its ``target`` length.
