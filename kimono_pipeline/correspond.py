@@ -128,8 +128,8 @@ class CorrespondSettings:
     #: offset to the scan's edge; 0: along the surface only). A scanned open
     #: edge curls in: every opening loop came out 0.4-3.2 mm inside the true
     #: surface (medians on S_7AR, S_narrow, petite_7AP, M_long_arm: hem 1.4-1.9
-    #: mm, the ohashori fold's edge 2.2-3.2, cuffs 1.0-2.0), and the girths
-    #: measured along them short (前幅 -0.55 %, 袖付 -0.57 % mean). The edge
+    #: mm, the ohashori fold's edge 2.2-3.2, cuffs 1.0-2.0), and the dimensions
+    #: ending on them short (前幅 -0.55 %, 袖付 -0.57 % mean). The edge
     #: says where the cloth ends along the surface; the surface beside it how
     #: far out it lies. 13 shipped scans, mean / p95, dimensions mean / max:
     #: 1 -> 0: 1.89 / 4.67 mm, 0.50 / 3.62 % -> 1.89 / 4.66 mm, 0.46 / 3.53 %
