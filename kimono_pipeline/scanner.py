@@ -70,6 +70,29 @@ def _random_pose(rng: np.random.Generator, s: ScannerSettings):
     return R, t
 
 
+def _sample_colors(V: np.ndarray, F: np.ndarray, samples, k: int = 8) -> np.ndarray:
+    """(n, 3) float colours of the reconstructed vertices ``V``: each takes the
+    colour of its nearest range sample (``samples``, an open3d point cloud with
+    normals and colours) facing its way, as a scanner projects its images onto
+    the mesh. The Poisson reconstruction's own vertex colours lie 2.5-3 mm
+    off along each axis (about half of a depth-8 cell), towards +x, +y, +z on
+    every scan (benchmarks/pattern_study.py), so a colour cut between cloth
+    and dress form fell that far off the cloth's edge."""
+    from scipy.spatial import cKDTree  # noqa: PLC0415
+
+    P = np.asarray(samples.points)
+    Np = np.asarray(samples.normals)
+    Cp = np.asarray(samples.colors)
+    Nv = np.zeros_like(V)
+    fn = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    for c in range(3):
+        np.add.at(Nv, F[:, c], fn)
+    _, j = cKDTree(P).query(V, k=k)
+    facing = np.einsum("ikd,id->ik", Np[j], Nv) > 0.0
+    first = np.where(facing.any(axis=1), facing.argmax(axis=1), 0)  # nearest facing, else nearest
+    return Cp[j[np.arange(len(V)), first]]
+
+
 def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = None):
     """Simulate a scan of ``kimono`` (a :class:`~kimono_pipeline.garment.Kimono`).
 
@@ -168,7 +191,7 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
         mesh.remove_unreferenced_vertices()
     V = np.asarray(mesh.vertices)
     F = np.asarray(mesh.triangles)
-    C = np.asarray(mesh.vertex_colors)
+    C = _sample_colors(V, F, down)
     # floating fragments: small noisy patches near the garment (dust, stray returns)
     fr_V, fr_F, fr_C = [], [], []
     base = len(V)

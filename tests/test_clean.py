@@ -34,7 +34,7 @@ def test_cleaning_keeps_the_garment_and_nothing_else(tmp_path, scan_id):
     assert np.percentile(dist, 99) < 0.6
     samples, _ = trimesh.sample.sample_surface(truth, 20_000, seed=0)
     coverage = (_distances(samples, V, m.faces) < 1.0).mean()
-    assert coverage > 0.97  # measured 0.992-0.995
+    assert coverage > 0.97  # measured 0.990-0.993 (0.990-0.991 while the colours lay 3 mm off)
     assert fig["two_manifold"] and fig["non_manifold_edges"] == 0
     assert fig["components_removed"] >= 4  # the scanner's floating fragments at least
     assert json.loads((tmp_path / "c.json").read_text())["vertices_out"] == len(m.vertices)

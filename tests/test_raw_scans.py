@@ -84,6 +84,36 @@ def test_scan_surface_matches_the_posed_truth_within_noise():
     assert pose["scale"] == 10.0 and R[1, 1] > np.cos(np.radians(5.01))
 
 
+def test_scan_colours_are_the_bolt_print_where_the_cloth_is():
+    """A scan vertex has the print's colour at its place on the true cloth (the
+    truth's bolt UV), not at a place 2.5-3 mm off along each axis, where the
+    Poisson reconstruction's own colours lay on every scan before the scanner
+    took them from its range samples (matching then: 0.68 of the garment's
+    vertices on M_long_arm, 0.72 shifted back; now 0.91)."""
+    from kimono_pipeline.scanner import ScannerSettings
+    from kimono_pipeline.texture import bolt_color
+
+    d = RAW / "M_long_arm"
+    scan = trimesh.load(d / "scan.ply", process=False)
+    M = np.array(json.loads((d / "truth" / "pose.json").read_text())["matrix"])
+    V = (np.asarray(scan.vertices, float) - M[:3, 3]) @ np.linalg.inv(M[:3, :3]).T  # template frame, cm
+    C = np.asarray(scan.visual.vertex_colors)[:, :3] / 255.0
+    truth = trimesh.load(d / "truth" / "kimono_surface.ply", process=False)
+    uv_corners = np.load(d / "truth" / "uv_corners.npy").astype(float)
+
+    def matching(shift_cm):
+        q, dist, f = trimesh.proximity.closest_point(truth, V + shift_cm)
+        bary = trimesh.triangles.points_to_barycentric(truth.triangles[f], q)
+        uv = np.einsum("ij,ijk->ik", bary, uv_corners[f])
+        on = dist < 0.3  # cm: the garment (not the dress form, the fragments)
+        err = np.linalg.norm(bolt_color(uv[on], ScannerSettings().pattern) - C[on], axis=1)
+        return np.mean(err < 0.1)
+
+    here = matching(np.zeros(3))
+    assert here > 0.88
+    assert here > matching(np.array([-0.3, -0.25, -0.25])) + 0.05
+
+
 #: cm: how far a regenerated float may lie from the shipped one. The generator's
 #: floats change in their last bits with the CPU (numpy's SIMD paths): on an AMD
 #: EPYC the template's V came out up to 3.5e-12 cm off the shipped (made on another
@@ -157,3 +187,9 @@ def test_shipped_files_are_what_the_generator_makes(tmp_path):
     )
     dist = scene.compute_distance(o3d.core.Tensor(np.asarray(a.vertices, np.float32))).numpy()
     assert dist.mean() < 0.02 and np.percentile(dist, 99) < 0.2
+    # ... and its colours those of the shipped scan's nearest vertex
+    from scipy.spatial import cKDTree
+
+    _, j = cKDTree(np.asarray(b.vertices, float)).query(np.asarray(a.vertices, float))
+    ca, cb = (np.asarray(m.visual.vertex_colors)[:, :3].astype(int) for m in (a, b))
+    assert np.mean(np.abs(ca - cb[j]).max(axis=1) <= 25) > 0.97
