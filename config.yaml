@@ -33,6 +33,7 @@ correspond:
   landmark_openings: [hem, fold, neck, cuff_L, cuff_R, underarm_L, underarm_R]
   max_surface_distance: 0.5          # mean; above: the job fails (not this garment)
   boundary_margin: 0.1               # the scanner's open edges end this short of the cloth's edge
+  opening_margins: {hem: 0.0, fold: 0.15}  # ... but the hem's runs on past it, the fold's falls shorter
   landmark_normal: 0.0               # the openings' pull off the surface (a scanned edge curls in): 0-1
   # the pieces' stretch from the sizing of each scan's manifest body: right when the
   # kimono was cut to the sizing formulas (the shipped scans are; 2.60 mm against 3.23

@@ -178,8 +178,24 @@ class CorrespondSettings:
     #: skirt came out 1.2-1.4 mm high in every scan. 13 shipped scans, mean
     #: (worst scan) / p95 correspondence error: 0 -> 0.05, 0.1, 0.15, 0.2:
     #: 2.21 (3.04) / 5.12 -> 2.08 (2.91) / 5.07, 2.01 (2.72) / 5.07, 2.01 (2.73)
-    #: / 5.07, 2.11 (2.88) / 5.11 mm
+    #: / 5.07, 2.11 (2.88) / 5.11 mm (measured on scans whose colours lay
+    #: 2.5-3 mm off along each axis: the dress form's colour cut ate into the
+    #: hem, its scanned edge 4-5 mm high at the centre back and front)
     boundary_margin: float = 0.1
+    #: (opening, cm) pairs (or a mapping): openings whose scanned edge lies
+    #: otherwise than ``boundary_margin`` says. On the scans whose colours are
+    #: the range samples' (:func:`kimono_pipeline.scanner._sample_colors`) the
+    #: hem's scanned edge lies 0.2-1 mm below the true hem (the reconstruction
+    #: runs on past its last samples), the ohashori fold's edge, where the
+    #: cloth turns away from the views, 1-2 mm above it at the sides and 2.5-5
+    #: at the centre back and front (base_9AR, S_7AR, L_11AR, M_long_arm).
+    #: 13 shipped scans, mean / p95, dimensions mean / max, scans over 1 %
+    #: max: one margin of 0.1: 2.01 / 4.59 mm, 0.41 / 3.43 %, 7; 0.05: 1.89 /
+    #: 4.58, 0.41 / 3.59 %, 8; 0: 1.84 / 4.58, 0.41 / 3.72 %, 9; hem 0 and fold
+    #: 0.15 with the rest at 0.1: 1.87 / 4.59, 0.41 / 3.43 %, 7 (the rest at
+    #: 0.05: 1.85 / 4.56, 0.41 / 3.54 %, 8; at 0: 1.83 / 4.54, 0.41 / 3.67 %, 9;
+    #: fold 0.1: 1.85 / 4.56, 0.41 / 3.58 %, 8; hem -0.05: 1.84 / 4.56, 0.40 / 3.57 %, 8)
+    opening_margins: tuple = (("hem", 0.0), ("fold", 0.15))
     affine_iterations: int = 10
     min_hole_length: float = 5.0  # cm: shorter scan boundary loops are ignored
     #: cm, per labelling round (body openings; all; all again): scan boundary
@@ -1141,14 +1157,14 @@ class Corresponder:
         X = self.V.copy()
         X[:, 1] = floor + (X[:, 1] - floor) * (V[:, 1].max() - floor) / (self.V[:, 1].max() - floor)
         scan_P, scan_N = V, vertex_normals(V, F)
-        seg_a, seg_b = scan_boundary_segments(
-            V,
-            F,
-            min_length=s.min_hole_length,
-            sigma=s.loop_smoothing,
-            margin=s.boundary_margin,
-            normals=scan_N,
+        seg_a0, seg_b0 = scan_boundary_segments(
+            V, F, min_length=s.min_hole_length, sigma=s.loop_smoothing, normals=scan_N
         )
+        seg_a1, seg_b1 = scan_boundary_segments(
+            V, F, min_length=s.min_hole_length, sigma=s.loop_smoothing, margin=1.0, normals=scan_N
+        )
+        seg_a = seg_a0 + s.boundary_margin * (seg_a1 - seg_a0)
+        seg_b = seg_b0 + s.boundary_margin * (seg_b1 - seg_b0)
         wanted = [n for n in s.landmark_openings if n in self.openings]
         A_all = np.c_[self.V, np.ones(len(self.V))]
         # label the scan boundary by the nearest opening, fit an affine to the
@@ -1171,6 +1187,11 @@ class Corresponder:
                 ok = np.linalg.norm(q - X[idx], axis=1) <= dist
                 M, *_ = np.linalg.lstsq(A_all[idx[ok]], q[ok], rcond=None)
                 X = A_all @ M
+        for i, n in enumerate(names):
+            m = dict(s.opening_margins).get(n)
+            if m is not None:
+                on = label == i
+                segs[n] = (seg_a0[on] + m * (seg_a1 - seg_a0)[on], seg_b0[on] + m * (seg_b1 - seg_b0)[on])
         for need in ("hem", "fold", "neck"):
             if need in wanted and need not in names:
                 raise CorrespondError(

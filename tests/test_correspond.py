@@ -164,17 +164,22 @@ def test_template_openings_are_the_garment_openings():
 @pytest.mark.parametrize(
     ("scan_id", "mean_mm", "p95_mm", "sleeve_dy_mm", "centre_back_mm", "surface_cm"),
     [
-        ("L_11AR", 1.3, 2.8, 1.0, 2.0, 0.065),
-        ("S_7AR", 1.5, 4.3, 1.0, 3.5, 0.08),
+        ("L_11AR", 1.1, 2.5, 1.0, 1.5, 0.065),
+        ("S_7AR", 1.5, 4.0, 1.0, 3.0, 0.08),
         ("M_long_arm", 2.5, 6.1, 3.2, 7.5, 0.065),
-        ("tall_9AT", 2.7, 7.3, 2.5, 8.5, 0.095),
-        ("petite_7AP", 1.8, 4.9, 1.0, 3.3, 0.08),
+        ("tall_9AT", 2.7, 7.3, 2.5, 8.0, 0.1),
+        ("petite_7AP", 1.8, 4.9, 1.0, 2.5, 0.08),
     ],
 )
 def test_correspondence_error_against_truth(
     tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm, centre_back_mm, surface_cm
 ):
-    # measured (benchmarks/correspond_report.py) with the landmarks pulling along the surface only
+    # measured (benchmarks/correspond_report.py) on the scans coloured from their range samples, with the
+    # hem's landmarks at its scanned edge and the ohashori fold's 1.5 mm out (opening_margins): L_11AR
+    # 0.84 / 2.21 mm, S_7AR 1.32 / 3.57, M_long_arm 2.46 / 5.91, tall_9AT 2.44 / 7.26, petite_7AP 1.76 / 4.76;
+    # sleeves -0.5, -0.3, 2.3, 1.4, -0.4 mm high or low; centre back 0.9, 2.5, 5.5, 6.8, 2.0 mm; surface
+    # distance 0.054, 0.069, 0.054, 0.098, 0.068 cm.
+    # Before, on the scans whose colours lay 3 mm off, with the landmarks pulling along the surface only
     # (landmark_normal 0): L_11AR 1.00 / 2.36 mm, S_7AR 1.17 / 3.68, M_long_arm 2.27 / 5.85, tall_9AT
     # 2.45 / 7.21, petite_7AP 1.56 / 4.61; sleeves -0.1, -0.4, 2.1, 1.4, -0.4 mm high or low; centre back
     # 1.0, 2.6, 5.4, 6.7, 2.2 mm.
@@ -238,8 +243,9 @@ def test_correspondence_error_against_truth(
     assert sized["eri"][1] is None and sized["sode_L"][1] == 1.0  # the collar's length: measured
     assert json.loads((tmp_path / "x.json").read_text())["unit"] == "cm"
     # a scanned open edge curls in; its landmarks pull along the surface only (landmark_normal 0): the
-    # loops' median offset along the true normals, mm (+: outside), on these five scans: hem -0.48 to
-    # -0.69, the ohashori fold's edge -0.92 to -1.44, cuffs -0.27 to +0.57; pulled onto the scan's edge
+    # loops' median offset along the true normals, mm (+: outside), on these five scans: hem -0.68 to
+    # -0.98, the ohashori fold's edge -1.00 to -1.39, cuffs -0.29 to +0.55 (on the scans whose colours lay
+    # 3 mm off: -0.48 to -0.69, -0.92 to -1.44, -0.27 to +0.57); pulled onto the scan's edge
     # (landmark_normal 1): -1.39 to -1.53, -2.21 to -3.22 and -1.08 to -2.02
     with np.load(TEMPLATE / "template.npz") as t:
         op = template_openings(t["V"], t["F"], t["face_part"], names)

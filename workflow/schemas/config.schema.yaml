@@ -46,6 +46,10 @@ properties:
         contains: {const: hem}
       max_surface_distance: {type: number, exclusiveMinimum: 0}
       boundary_margin: {type: number, minimum: 0}
+      opening_margins:
+        type: object
+        propertyNames: {enum: [hem, fold, neck, cuff_L, cuff_R, underarm_L, underarm_R]}
+        additionalProperties: {type: number}
       landmark_normal: {type: number, minimum: 0, maximum: 1}
       sized_stretch: {type: boolean}
       widths: {type: boolean}
