@@ -240,7 +240,16 @@ class CorrespondSettings:
     #: the scan's ridge on the sleeves of base_9AR, M_long_arm and
     #: L_short_arm), in or out, in the fold levels.
     #: 13 shipped scans: 2.60 -> 2.44 mm mean, 5.99 -> 5.99 p95, M_long_arm
-    #: 3.32 -> 2.74 (offset 0: 2.50 / 6.08; 0.3: 2.43 / 5.97; weight 30: 2.41 / 6.04)
+    #: 3.32 -> 2.74 (offset 0: 2.50 / 6.08; 0.3: 2.43 / 5.97; weight 30: 2.41 /
+    #: 6.04). The soft rows do not take the top fold all the way: it came
+    #: out 0.5-2.5 mm low on every one of the 13 scans made since the colours
+    #: are the samples' (1.68 mm on average; 0.25: 1.24; 0.4: 0.1 mm high;
+    #: 0.5: 1.0). Not kept, since the sleeves that sat high enough went too
+    #: high: 13 scans, mean / p95, dimensions mean / max, scans over 1 % max:
+    #: 0.2: 1.87 / 4.59 mm, 0.41 / 3.43 %, 7; 0.3: 1.84 / 4.55, 0.40 / 3.39 %,
+    #: 6; 0.4: 1.84 / 4.53, 0.39 / 3.33 %, 5 (袖付 within 1 % on S_7AR and
+    #: S_long_arm), but M_long_arm 2.46 -> 2.61 mm, its sleeves 2.3 -> 2.9 mm
+    #: high; 0.5: 1.88 / 4.53, 0.40 / 3.30 %, 7
     ridge_weight: float = 10.0
     ridge_inset: float = 1.0
     ridge_offset: float = 0.2
