@@ -499,6 +499,23 @@ def label_segments(X, openings: dict, names, seg_a, seg_b, max_distance: float) 
     return out
 
 
+def opening_segments(A0, B0, A1, B1, label, names, *, margin: float, margins=()) -> dict:
+    """Each opening's scan boundary segments ``(a, b)`` ((s, 3) each), moved
+    out by the opening's own margin (``margins``: (opening, cm) pairs or a
+    mapping) or else by ``margin`` (cm).
+
+    ``A0, B0``: the segments where the scan's boundary is, ``A1, B1``: the same
+    moved 1 cm out (:func:`scan_boundary_segments`); ``label`` ((s,) int): the
+    index in ``names`` of each segment's opening (others: none)."""
+    own = dict(margins)
+    out = {}
+    for i, n in enumerate(names):
+        on = np.asarray(label) == i
+        m = own.get(n, margin)
+        out[n] = (A0[on] + m * (A1[on] - A0[on]), B0[on] + m * (B1[on] - B0[on]))
+    return out
+
+
 def closest_on_segments(Q: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """Closest point ((q, 3)) to each of ``Q`` on the segments ``A[i]``-``B[i]``."""
     e = B - A
@@ -1196,11 +1213,9 @@ class Corresponder:
                 ok = np.linalg.norm(q - X[idx], axis=1) <= dist
                 M, *_ = np.linalg.lstsq(A_all[idx[ok]], q[ok], rcond=None)
                 X = A_all @ M
-        for i, n in enumerate(names):
-            m = dict(s.opening_margins).get(n)
-            if m is not None:
-                on = label == i
-                segs[n] = (seg_a0[on] + m * (seg_a1 - seg_a0)[on], seg_b0[on] + m * (seg_b1 - seg_b0)[on])
+        segs = opening_segments(
+            seg_a0, seg_b0, seg_a1, seg_b1, label, names, margin=s.boundary_margin, margins=s.opening_margins
+        )
         for need in ("hem", "fold", "neck"):
             if need in wanted and need not in names:
                 raise CorrespondError(

@@ -25,6 +25,7 @@ from kimono_pipeline.correspond import (
     _rotations,
     closest_on_segments,
     loop_gaps,
+    opening_segments,
     run,
     scan_boundary_segments,
     smooth_loop,
@@ -74,8 +75,16 @@ def test_scan_edges_move_out_along_the_surface_by_the_margin():
         A, _ = scan_boundary_segments(V, F_, min_length=1.0, sigma=1e-3, margin=0.1)
         assert np.sort(np.unique(np.round(A[:, 1], 9))) == pytest.approx([-0.1, 10.1], abs=1e-9)
         np.testing.assert_allclose(np.hypot(A[:, 0], A[:, 2]), 5.0, atol=1e-9)
-        A0, _ = scan_boundary_segments(V, F_, min_length=1.0, sigma=1e-3)
+        A0, B0 = scan_boundary_segments(V, F_, min_length=1.0, sigma=1e-3)
         assert np.sort(np.unique(np.round(A0[:, 1], 9))) == pytest.approx([0.0, 10.0], abs=1e-9)
+        # an opening with a margin of its own (the hem) keeps it, the other takes the default
+        A1, B1 = scan_boundary_segments(V, F_, min_length=1.0, sigma=1e-3, margin=1.0)
+        label = (A0[:, 1] > 5.0).astype(int)  # 0: the end at y = 0, 1: at y = 10
+        segs = opening_segments(A0, B0, A1, B1, label, ["hem", "cuff_L"], margin=0.1, margins={"hem": -0.2})
+        np.testing.assert_allclose(segs["hem"][0][:, 1], 0.2, atol=1e-9)
+        np.testing.assert_allclose(segs["hem"][1][:, 1], 0.2, atol=1e-9)
+        np.testing.assert_allclose(segs["cuff_L"][0][:, 1], 10.1, atol=1e-9)
+        assert len(segs["hem"][0]) == len(segs["cuff_L"][0]) == 120
 
 
 def test_polar_rotations_equal_the_svd_ones():
