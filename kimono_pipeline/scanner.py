@@ -80,13 +80,12 @@ def _sample_colors(V: np.ndarray, F: np.ndarray, samples, k: int = 8) -> np.ndar
     and dress form fell that far off the cloth's edge."""
     from scipy.spatial import cKDTree  # noqa: PLC0415
 
+    from .correspond import vertex_normals  # noqa: PLC0415
+
     P = np.asarray(samples.points)
     Np = np.asarray(samples.normals)
     Cp = np.asarray(samples.colors)
-    Nv = np.zeros_like(V)
-    fn = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    for c in range(3):
-        np.add.at(Nv, F[:, c], fn)
+    Nv = vertex_normals(V, F)
     _, j = cKDTree(P).query(V, k=k)
     facing = np.einsum("ikd,id->ik", Np[j], Nv) > 0.0
     first = np.where(facing.any(axis=1), facing.argmax(axis=1), 0)  # nearest facing, else nearest
