@@ -42,6 +42,9 @@ correspond:
   # the same sizing, face by face: the body panels' widths across the bolt (the back
   # neckline keeps its 8.71 cm in every size, the sides take the change)
   widths: true
+  # ... and lines the scan's surface does not show, held at the sizing's length:
+  # the back neckline, the shoulder fold out to the armhole seam, the armhole seam
+  held_dimensions: [erikata_aki, katahaba, sodetsuke]
 
 # build_parts: which garment pieces each part holds, the body measurements that
 # drive it (method.md step 2) and the dimensions it carries. The skirt layer is

@@ -76,7 +76,10 @@ def main():
         centre_back = t["edges_kitake"]
     sizing = sizing_options(yaml.safe_load(Path("config.yaml").read_text())["sizing"])
     # the same settings as correspond.run; each scan's sizing from its manifest row, as the workflow does
-    co = Corresponder(TV, TF, fp, names, uv, template_dims=template_dims, centre_back=centre_back)
+    co = Corresponder(
+        TV, TF, fp, names, uv, template_dims=template_dims, centre_back=centre_back, edge_sets=edges
+    )
+    held = set(co.s.held_dimensions) if co.s.sized_stretch else set()
     rows_by_id = {r["id"]: r for r in load_manifest(RAW / "manifest.tsv")}
     rows, times = [], []
     ids = a.only.split(",") if a.only else [r["id"] for r in load_manifest(RAW / "manifest.tsv")]
@@ -96,7 +99,11 @@ def main():
             e, rel = errors(X, true, edges, true_dims)
             worst = max(rel, key=rel.get)
             surf = fig["surface_distance_cm"]["mean"] * 10.0
-            rows.append((e.mean(), np.percentile(e, 95), surf, np.mean(list(rel.values())), rel[worst]))
+            free = [v for k, v in rel.items() if k not in held]
+            rows.append(
+                (e.mean(), np.percentile(e, 95), surf, np.mean(list(rel.values())), rel[worst])
+                + (np.mean(free), max(free))
+            )
             print(
                 f"{sid:12s} {times[-1]:5.1f} s  correspondence mean {e.mean():5.2f}"
                 f" p95 {np.percentile(e, 95):5.2f} max {e.max():5.1f} mm  surface {surf:.2f} mm"
@@ -121,7 +128,9 @@ def main():
         f" (worst scan {r[:, 0].max():.2f}),"
         f" p95 {r[:, 1].mean():.2f} (worst {r[:, 1].max():.2f}), surface {r[:, 2].mean():.2f} mm"
         f" (worst {r[:, 2].max():.2f}), dims mean {r[:, 3].mean():.2f}% (worst {r[:, 3].max():.2f}),"
-        f" max {r[:, 4].max():.2f}%; time median {np.median(times):.1f} s"
+        f" max {r[:, 4].max():.2f}%; the {len(edges) - len(held)} dimensions not held"
+        f" (held: {', '.join(sorted(held)) or 'none'}) mean {r[:, 5].mean():.2f}%"
+        f" (worst {r[:, 5].max():.2f}), max {r[:, 6].max():.2f}%; time median {np.median(times):.1f} s"
     )
     # the issue asks every figure of every scan: how many scans miss each
     for label, col, limit in (
@@ -130,6 +139,8 @@ def main():
         ("surface > 1 mm", 2, 1.0),
         ("dims mean > 0.5 %", 3, 0.5),
         ("dims max > 1 %", 4, 1.0),
+        ("dims not held mean > 0.5 %", 5, 0.5),
+        ("dims not held max > 1 %", 6, 1.0),
     ):
         print(f"scans with {label}: {int((r[:, col] > limit).sum())} of {len(rows)}")
     for name, value in (
@@ -140,6 +151,8 @@ def main():
         ("dims_mean_pct", r[:, 3].mean()),
         ("dims_mean_pct_worst_scan", r[:, 3].max()),
         ("dims_max_pct", r[:, 4].max()),
+        ("dims_not_held_mean_pct", r[:, 5].mean()),
+        ("dims_not_held_max_pct", r[:, 6].max()),
         ("correspond_s_median", np.median(times)),
     ):
         print(f"{name}: {value:.2f}")

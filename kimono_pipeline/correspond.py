@@ -68,6 +68,18 @@ log = logging.getLogger(__name__)
 #: The openings used as landmarks (named by :func:`template_openings`).
 OPENINGS = ("hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R")
 
+#: lines of the cloth a kimono's tailoring gives the length of, where the
+#: scan's surface is smooth (:attr:`CorrespondSettings.held_dimensions`): the
+#: line's length from the dimensions (cm), and the dimensions whose edge sets
+#: are measured along it first and are not part of it. 衿肩あき: the back
+#: neckline, a rounded scan edge; 肩幅 less 衿肩あき: the shoulder fold from
+#: the neck slit's end to the armhole seam; 袖付: the armhole seam.
+HELD_LINES = {
+    "erikata_aki": (lambda d: d["erikata_aki"], ()),
+    "katahaba": (lambda d: d["katahaba"] - d["erikata_aki"], ("erikata_aki",)),
+    "sodetsuke": (lambda d: d["sodetsuke"], ()),
+}
+
 #: Stretch groups whose stretch the scan's tailoring dimensions give: a piece
 #: of another size is the same rectangle cut to that size. Rows: part-name
 #: prefix, group (None: any; "skirt": the hem's component, "band": the ohashori
@@ -275,6 +287,26 @@ class CorrespondSettings:
     #: 6.16. With every neckline vertex a landmark (``neck_back_reach`` 0)
     #: 2.20 / 5.05 mm, 1.13 / 17.0 % -> 2.20 / 5.04 mm, 0.67 / 7.98 %
     hold_collar_band: bool = True
+    #: lines of the cloth held at the length the scan's sizing gives them
+    #: (:data:`HELD_LINES`; needs the template's edge sets and dimensions, the
+    #: scan's dimensions, and ``sized_stretch``), with the hemmed openings'
+    #: weight, both sides of the garment. The scan's surface does not show
+    #: them: the 衿肩あき corners lie on the neck opening's rounded scan edge
+    #: (the back neckline came out 1.56 mm short to 2.99 mm long; on M_long_arm
+    #: it dipped 9 mm at the centre back), the armhole seam and its top on the
+    #: shoulder fold lie on a smooth surface (袖付 -1.40 to +1.89 %; 肩幅 up to
+    #: +1.35 %, 袖幅 as much short: the seam slid along the sleeve). 13 shipped
+    #: scans, mean / p95 mm, dimensions mean / max %, scans over 1 %, with the
+    #: back of the neckline no landmark (``neck_back_reach`` 2.5): none held
+    #: 1.87 / 4.59, 0.41 / 3.43, 7; 衿肩あき 1.90 / 4.65, 0.35 / 1.88, 6; with
+    #: 袖付 1.87 / 4.56, 0.29 / 1.41, 2; with 肩幅 too 1.87 / 4.54, 0.27 / 1.04,
+    #: 1 (short_wide's 袖幅); and the whole neckline as landmarks 1.82 / 4.38,
+    #: 0.26 / 0.98, 0. The held dimensions measure the hold (0.57 % at most,
+    #: the neckline's landmarks pulling against it); the 11 others 0.28 / 0.98 %
+    #: (``benchmarks/correspond_report.py``). The whole neckline as landmarks
+    #: without the hold pulled the corners in along the rounded edge: 1.85 /
+    #: 4.50 mm, 0.56 / 5.93 %, 11 scans over 1 %
+    held_dimensions: tuple = ("erikata_aki", "katahaba", "sodetsuke")
     #: cm: neckline vertices this close to the back of the neck loop (template
     #: z) are no landmarks. Where the collar stands close to the dress form's
     #: neck the scanner's surface runs on from the collar's edge to the neck
@@ -289,8 +321,15 @@ class CorrespondSettings:
     #: 3.32 -> 3.29 mm mean, 7.32 -> 7.24 p95, erihaba -9.1 -> +2.9 %. With
     #: ``widths``, 1.5 -> 2.5 (one more vertex each side of the back): 1.88 /
     #: 4.67 mm either way, dimensions 0.52 / 3.47 -> 0.50 / 3.62 % (肩幅 0.81
-    #: -> 0.55 % mean, 裄 0.27 -> 0.15, 衿肩あき 1.08 -> 1.10)
-    neck_back_reach: float = 2.5
+    #: -> 0.55 % mean, 裄 0.27 -> 0.15, 衿肩あき 1.08 -> 1.10). On the scans
+    #: coloured from their range samples the back's scanned edge lies within
+    #: about 2.5 mm of the true one along the surface (5.8 mm in at M_long_arm's
+    #: centre back, a notch of one reconstruction cell), and with the back
+    #: neckline held (``held_dimensions``) its corners no longer slide in along
+    #: the rounded edge: 2.5 -> 0 took the 13 scans from 1.87 / 4.54 mm, 0.27 /
+    #: 1.04 % to 1.82 / 4.38 mm, 0.26 / 0.98 % (着丈 0.93 -> 0.69 % at most);
+    #: without the hold 0 made 衿肩あき 5.9 % short
+    neck_back_reach: float = 0.0
     #: centre back (着丈): the back is smooth and its neckline no landmark, so
     #: nothing on the surface says where along the back the cloth lies: above
     #: the ohashori fold the corresponded centre back came out 1.8-1.9 cm short
@@ -567,6 +606,10 @@ class Corresponder:
     centre_back : (k, 2) int, optional
         The template's 着丈 edge set (``edges_kitake``): with the scan's
         dimensions, it holds the centre back's length.
+    edge_sets : dict, optional
+        The template's measurement edge sets, dimension -> (k, 2) int: with
+        the scan's dimensions, they find the lines of
+        :attr:`CorrespondSettings.held_dimensions`.
     """
 
     def __init__(
@@ -580,6 +623,7 @@ class Corresponder:
         settings: CorrespondSettings | None = None,
         template_dims: dict | None = None,
         centre_back=None,
+        edge_sets=None,
     ):
         from .arap import _cot_weights  # noqa: PLC0415
 
@@ -587,6 +631,10 @@ class Corresponder:
         self.F = np.asarray(F, np.int64)
         self.s = settings or CorrespondSettings()
         self.template_dims = template_dims
+        self.edge_sets = dict(edge_sets or {})
+        unknown = [k for k in self.s.held_dimensions if k not in HELD_LINES]
+        if unknown:
+            raise ValueError(f"held_dimensions: {unknown} (expected some of {sorted(HELD_LINES)})")
         self.openings = template_openings(self.V, self.F, face_part, part_names)
         n, F_ = len(self.V), self.F
         self.w = _cot_weights(self.V[F_])  # (m, 3): weight k is of the edge opposite corner k
@@ -620,7 +668,7 @@ class Corresponder:
         self.scale_hi = np.where(hemmed, self.s.opening_scale_range[1], self.s.scale_range[1])
         self._init_sleeve_fold(uv, face_part, part_names)
         self._init_centre_back(centre_back)
-        self._init_hems()
+        self._init_hems(face_part, part_names)
         # vertex <- face incidence for area-weighted vertex normals
         self.VF = sp.csr_matrix((np.ones(3 * m), (F_.T.ravel(), np.tile(np.arange(m), 3))), shape=(n, m))
 
@@ -708,23 +756,78 @@ class Corresponder:
             m = piece & skirt
             self.skirt_height[m] = np.minimum(lo, hi)[m]
 
-    def _init_hems(self) -> None:
-        """The edges along :attr:`CorrespondSettings.hem_openings` (and the
-        collar band's centre back, :attr:`CorrespondSettings.hold_collar_band`):
-        ``Dh`` ((n, k) signed incidence), ``Lh = Dh Dh^T`` and ``hem_len``
-        ((k,) template lengths, cm)."""
+    def _init_hems(self, face_part, part_names) -> None:
+        """The edges along :attr:`CorrespondSettings.hem_openings`, the collar
+        band's centre back (:attr:`CorrespondSettings.hold_collar_band`) and
+        the seams of :attr:`CorrespondSettings.held_dimensions`: ``Dh`` ((n, k)
+        signed incidence), ``Lh = Dh Dh^T``, ``hem_len`` ((k,) template
+        lengths, cm) and ``hem_held`` ((k,) the held dimension's name, or "")."""
         loops = [self.openings[n] for n in self.s.hem_openings if n in self.openings]
         i = np.concatenate(loops) if loops else np.zeros(0, np.int64)
         j = np.concatenate([np.roll(L, -1) for L in loops]) if loops else i
         if self.s.hold_collar_band and len(self.cb_upper) > 1 and "erihaba" in (self.template_dims or {}):
             top = self.cb_upper[self.cb_band]
             i, j = np.r_[i, top[:-1]], np.r_[j, top[1:]]
+        held = [""] * len(i)
+        for name in self.s.held_dimensions if self.s.sized_stretch else ():
+            ij = self._held_edges(name, face_part, part_names)
+            if ij is not None:
+                i, j = np.r_[i, ij[:, 0]], np.r_[j, ij[:, 1]]
+                held += [name] * len(ij)
         k, n = len(i), len(self.V)
         cols = np.r_[np.arange(k), np.arange(k)]
         self.Dh = sp.csr_matrix((np.r_[np.ones(k), -np.ones(k)], (np.r_[i, j], cols)), shape=(n, k))
         self.Lh = (self.Dh @ self.Dh.T).tocsc()
         self.hem_ij = (i, j)
         self.hem_len = np.linalg.norm(self.V[i] - self.V[j], axis=1)
+        self.hem_held = np.array(held, dtype=object)
+
+    def held_factor(self, dims: dict | None) -> np.ndarray:
+        """(k,) float: the factor on each held edge's template length
+        (``hem_held``) that gives its line the length of ``dims`` (cm,
+        :data:`HELD_LINES`); 1 elsewhere and without dimensions."""
+        out = np.ones(len(self.hem_len))
+        td = self.template_dims or {}
+        for name in np.unique(self.hem_held[self.hem_held != ""]):
+            length = HELD_LINES[name][0]
+            try:
+                out[self.hem_held == name] = length(dims) / length(td)
+            except (KeyError, TypeError):  # no dimensions: the template's length
+                pass
+        return out
+
+    def _held_edges(self, name, face_part, part_names) -> np.ndarray | None:
+        """(k, 2) int: the template edges whose length dimension ``name``
+        gives (:data:`HELD_LINES`), on both sides of the garment, or None where
+        the template lacks what finds them.
+
+        ``sodetsuke``: the armhole seams, the edges a sleeve's faces share with
+        the body's (twice 袖付 each, down the front and the back). The others:
+        the template's edge set of the dimension, less those of the dimensions
+        it is measured on from, and their mirror images in the centre plane."""
+        if name == "sodetsuke":
+            names = [str(p) for p in part_names]
+            fp = np.asarray(face_part)
+            sleeve = np.isin(fp, [k for k, p in enumerate(names) if p.startswith("sode")])
+            body = np.isin(fp, [k for k, p in enumerate(names) if p.startswith("migoro")])
+            if not sleeve.any() or not body.any():
+                return None
+            n = len(self.V)
+            E = np.sort(np.concatenate([self.F[:, [0, 1]], self.F[:, [1, 2]], self.F[:, [2, 0]]]), axis=1)
+            key = E[:, 0] * n + E[:, 1]
+            shared = np.intersect1d(key[np.tile(sleeve, 3)], key[np.tile(body, 3)])
+            return np.c_[shared // n, shared % n]
+        _, less = HELD_LINES[name]
+        if any(k not in self.edge_sets for k in (name, *less)):
+            return None
+        E = np.sort(np.asarray(self.edge_sets[name], np.int64), axis=1)
+        for k in less:
+            E = E[~(E[:, None, :] == np.sort(self.edge_sets[k], axis=1)[None]).all(axis=2).any(axis=1)]
+        from scipy.spatial import cKDTree  # noqa: PLC0415
+
+        d, mirror = cKDTree(self.V).query(self.V[E] * [-1.0, 1.0, 1.0])
+        E = np.r_[E, mirror[(d < 1e-4).all(axis=1)]]
+        return np.unique(np.sort(E, axis=1), axis=0)
 
     def _hem_rhs(self, X: np.ndarray, length: np.ndarray) -> np.ndarray:
         """Right-hand side of the hem rows: each edge at ``length`` ((k,) cm),
@@ -1176,7 +1279,7 @@ class Corresponder:
         rows, hem_factor = self.key_row_stretch(dims)
         # the widths are the sizing's too: off with it (a tailor who strayed from the formulas)
         across = self.width_stretch(dims if s.sized_stretch else None)
-        hem_len = self.hem_len * hem_factor
+        hem_len = self.hem_len * np.where(self.hem_held == "", hem_factor, self.held_factor(dims))
         # start: the template stretched to the scan's height above the floor
         # (both hems are worn just above it; the girths differ far less)
         floor = self.V[:, 1].min()
@@ -1447,10 +1550,11 @@ def correspond(
     dims=None,
     template_dims=None,
     centre_back=None,
+    edge_sets=None,
 ):
     """One call: the template's vertices ((n, 3), cm) on scan ``V``, ``F`` and the
-    figures; ``dims``, ``template_dims`` (cm) and ``centre_back`` (the template's
-    着丈 edge set) as in :class:`Corresponder`."""
+    figures; ``dims``, ``template_dims`` (cm), ``centre_back`` (the template's
+    着丈 edge set) and ``edge_sets`` as in :class:`Corresponder`."""
     co = Corresponder(
         template_V,
         template_F,
@@ -1460,6 +1564,7 @@ def correspond(
         settings=settings,
         template_dims=template_dims,
         centre_back=centre_back,
+        edge_sets=edge_sets,
     )
     return co.fit(V, F, dims=dims)
 
@@ -1500,6 +1605,7 @@ def run(registered_ply, template_dir, out_ply, out_json, *, body=None, sizing=No
             dims=dims,
             template_dims=t["dims"],
             centre_back=t.get("edges_kitake"),
+            edge_sets={k[6:]: v for k, v in t.items() if k.startswith("edges_")},
         )
     except CorrespondError as exc:
         raise CorrespondError(f"{registered_ply}: {exc}") from None

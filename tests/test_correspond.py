@@ -146,14 +146,53 @@ def test_collar_band_keeps_its_length_as_the_hemmed_openings_do():
         V, F, fp, uv = t["V"], t["F"], t["face_part"], t["uv_corners"]
         names = [str(p) for p in t["part_names"]]
         E, band, dims = t["edges_kitake"], t["edges_erihaba"], json.loads(str(t["dims_json"]))
-    held = Corresponder(V, F, fp, names, uv, template_dims=dims, centre_back=E)
-    no_band = CorrespondSettings(hold_collar_band=False)
+    only_band = CorrespondSettings(held_dimensions=())
+    held = Corresponder(V, F, fp, names, uv, template_dims=dims, centre_back=E, settings=only_band)
+    no_band = CorrespondSettings(hold_collar_band=False, held_dimensions=())
     off = Corresponder(V, F, fp, names, uv, template_dims=dims, centre_back=E, settings=no_band)
     extra = np.sort(np.c_[held.hem_ij[0], held.hem_ij[1]][len(off.hem_len) :], axis=1)
     assert len(held.hem_len) == len(off.hem_len) + len(band)
     assert {tuple(e) for e in extra} == {tuple(e) for e in np.sort(band, axis=1)}
     assert held.hem_len[len(off.hem_len) :].sum() == pytest.approx(0.5 * dims["erihaba"], rel=1e-3)
     assert dims["erihaba"] == pytest.approx(3 * 3.7879, rel=1e-3)  # 3 寸 (kujira-jaku)
+
+
+def test_held_lines_are_the_back_neckline_the_shoulder_folds_and_the_armhole_seams():
+    """Each held line on both sides, as long as the template's dimensions make
+    it, and its edges scaled to the scan's dimensions."""
+    with np.load(TEMPLATE / "template.npz") as t:
+        V, F, fp, uv = t["V"], t["F"], t["face_part"], t["uv_corners"]
+        names = [str(p) for p in t["part_names"]]
+        edge_sets = {k[6:]: t[k] for k in t.files if k.startswith("edges_")}
+        dims = json.loads(str(t["dims_json"]))
+    co = Corresponder(
+        V, F, fp, names, uv, template_dims=dims, centre_back=edge_sets["kitake"], edge_sets=edge_sets
+    )
+    i, j = co.hem_ij
+    for name, copies, length in (
+        ("erikata_aki", 2, dims["erikata_aki"]),  # either side of the centre back
+        ("katahaba", 2, dims["katahaba"] - dims["erikata_aki"]),  # neck slit's end -> armhole seam
+        ("sodetsuke", 4, dims["sodetsuke"]),  # down the front and the back of each armhole
+    ):
+        on = co.hem_held == name
+        assert co.hem_len[on].sum() == pytest.approx(copies * length, rel=2e-3), name
+        P = V[np.r_[i[on], j[on]]]
+        assert np.abs(P[:, 0]).max() > 5.0 and abs(P[:, 0].sum()) < 1e-6, name  # symmetric
+    assert set(i[co.hem_held == "erikata_aki"]) <= set(co.openings["neck"])
+    # the scan's dimensions scale each line to its own length
+    scan = dict(dims, katahaba=dims["katahaba"] + 2.6, sodetsuke=dims["sodetsuke"] + 1.0)
+    f = co.held_factor(scan)
+    assert f[co.hem_held == "erikata_aki"] == pytest.approx(1.0)
+    assert f[co.hem_held == "katahaba"] == pytest.approx(1 + 2.6 / (dims["katahaba"] - dims["erikata_aki"]))
+    assert f[co.hem_held == "sodetsuke"] == pytest.approx(1 + 1.0 / dims["sodetsuke"])
+    assert np.all(f[co.hem_held == ""] == 1.0) and np.all(co.held_factor(None) == 1.0)
+    # off with the sizing's stretch (a tailor who strayed from the formulas); a name it cannot find
+    strayed = CorrespondSettings(sized_stretch=False)
+    assert not Corresponder(
+        V, F, fp, names, uv, template_dims=dims, edge_sets=edge_sets, settings=strayed
+    ).hem_held.any()
+    with pytest.raises(ValueError, match="held_dimensions"):
+        Corresponder(V, F, fp, names, uv, settings=CorrespondSettings(held_dimensions=("yuki",)))
 
 
 def test_template_openings_are_the_garment_openings():
@@ -174,16 +213,21 @@ def test_template_openings_are_the_garment_openings():
     ("scan_id", "mean_mm", "p95_mm", "sleeve_dy_mm", "centre_back_mm", "surface_cm"),
     [
         ("L_11AR", 1.1, 2.5, 1.0, 1.5, 0.065),
-        ("S_7AR", 1.5, 4.0, 1.0, 3.0, 0.08),
-        ("M_long_arm", 2.5, 6.1, 3.2, 7.5, 0.065),
-        ("tall_9AT", 2.7, 7.3, 2.5, 8.0, 0.1),
+        ("S_7AR", 1.5, 3.6, 1.0, 3.0, 0.08),
+        ("M_long_arm", 2.5, 6.0, 3.2, 5.5, 0.065),
+        ("tall_9AT", 2.7, 7.2, 2.5, 6.0, 0.1),
         ("petite_7AP", 1.8, 4.9, 1.0, 2.5, 0.08),
     ],
 )
 def test_correspondence_error_against_truth(
     tmp_path, scan_id, mean_mm, p95_mm, sleeve_dy_mm, centre_back_mm, surface_cm
 ):
-    # measured (benchmarks/correspond_report.py) on the scans coloured from their range samples, with the
+    # measured (benchmarks/correspond_report.py) with the back neckline, the shoulder folds and the armhole
+    # seams held at the sizing's lengths (held_dimensions) and the whole neckline as landmarks: L_11AR
+    # 0.84 / 2.15 mm, S_7AR 1.30 / 3.34, M_long_arm 2.46 / 5.71, tall_9AT 2.41 / 7.07, petite_7AP 1.74 / 4.80;
+    # sleeves -0.5, -0.5, 2.2, 1.4, -0.4 mm high or low; centre back 1.0, 3.0, 4.8, 5.3, 2.4 mm; surface
+    # distance 0.055, 0.070, 0.055, 0.099, 0.069 cm.
+    # Before, on the scans coloured from their range samples, with the
     # hem's landmarks at its scanned edge and the ohashori fold's 1.5 mm out (opening_margins): L_11AR
     # 0.84 / 2.21 mm, S_7AR 1.32 / 3.57, M_long_arm 2.46 / 5.91, tall_9AT 2.44 / 7.26, petite_7AP 1.76 / 4.76;
     # sleeves -0.5, -0.3, 2.3, 1.4, -0.4 mm high or low; centre back 0.9, 2.5, 5.5, 6.8, 2.0 mm; surface
@@ -265,11 +309,15 @@ def test_correspondence_error_against_truth(
         assert abs(np.median(off[op[f"cuff_{side}"]])) < 0.9, side
     # the openings the sizing makes the same in every size, measured on the corresponded mesh:
     # within 0.5 % on these three scans; 5-18 % short while the scan's closed ends pulled them in
+    held = ("erikata_aki", "katahaba", "sodetsuke")
     with np.load(TEMPLATE / "template.npz") as t:
-        got = dimensions(X, {k: t[f"edges_{k}"] for k in ("miyatsuguchi", "sodeguchi")})
+        got = dimensions(X, {k: t[f"edges_{k}"] for k in ("miyatsuguchi", "sodeguchi", *held)})
     want = json.loads((d / "truth" / "dimensions.json").read_text())
     for k, v in got.items():
-        assert v == pytest.approx(want[k], rel=0.01), k
+        # the lines held at the sizing's length (held_dimensions): within 0.36 % on these five scans (the
+        # back neckline's landmarks pull against the hold); free, 衿肩あき was -0.7 to +3.4 % off, 袖付 -1.4
+        # to -0.5, 肩幅 -0.5 to +0.6
+        assert v == pytest.approx(want[k], rel=0.005 if k in held else 0.01), k
 
 
 def test_same_scan_in_metres_and_turned_gives_the_same_mesh(tmp_path):

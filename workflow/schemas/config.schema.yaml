@@ -53,6 +53,10 @@ properties:
       landmark_normal: {type: number, minimum: 0, maximum: 1}
       sized_stretch: {type: boolean}
       widths: {type: boolean}
+      held_dimensions:
+        type: array
+        items: {enum: [erikata_aki, katahaba, sodetsuke]}
+        uniqueItems: true
     additionalProperties: false
   parts:
     type: object
