@@ -1461,10 +1461,23 @@ class Corresponder:
             # cm below each piece's fold, per piece family; None: not used
             "key_rows_cm": None if self._key_row_knots(dims) is None else key_row_depths(dims),
             "landmarks": int(len(lm_idx)),
+            # each held line, both sides: the length the sizing gives it and the fit's
+            "held_lines_cm": self._held_lengths(X, hem_len),
             "surface_distance_cm": _stats(dist),
             "edge_stretch": _edge_stretch(self.V, X, self.F),
         }
         return X, figures
+
+    def _held_lengths(self, X: np.ndarray, hem_len: np.ndarray) -> dict:
+        """Per held line (``hem_held``): its target length (``hem_len``, cm,
+        summed over its edges) and the length of those edges on ``X``."""
+        i, j = self.hem_ij
+        got = np.linalg.norm(X[i] - X[j], axis=1)
+        return {
+            str(name): {"target": float(hem_len[on].sum()), "fitted": float(got[on].sum())}
+            for name in np.unique(self.hem_held[self.hem_held != ""])
+            for on in [self.hem_held == name]
+        }
 
 
 def _chains(E: np.ndarray) -> list[np.ndarray]:

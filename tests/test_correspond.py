@@ -188,9 +188,8 @@ def test_held_lines_are_the_back_neckline_the_shoulder_folds_and_the_armhole_sea
     assert np.all(f[co.hem_held == ""] == 1.0) and np.all(co.held_factor(None) == 1.0)
     # off with the sizing's stretch (a tailor who strayed from the formulas); a name it cannot find
     strayed = CorrespondSettings(sized_stretch=False)
-    assert not Corresponder(
-        V, F, fp, names, uv, template_dims=dims, edge_sets=edge_sets, settings=strayed
-    ).hem_held.any()
+    off = Corresponder(V, F, fp, names, uv, template_dims=dims, edge_sets=edge_sets, settings=strayed)
+    assert len(off.hem_held) and (off.hem_held == "").all()
     with pytest.raises(ValueError, match="held_dimensions"):
         Corresponder(V, F, fp, names, uv, settings=CorrespondSettings(held_dimensions=("yuki",)))
 
@@ -280,6 +279,11 @@ def test_correspondence_error_against_truth(
     assert e[upper].mean() < centre_back_mm
     assert fig["surface_distance_cm"]["mean"] < surface_cm
     assert fig["openings_used"] == ["hem", "fold", "neck", "cuff_L", "cuff_R", "underarm_L", "underarm_R"]
+    # each held line's length in the figures, both sides: the sizing's and the fit's (within 0.21 % on
+    # these five scans, 0.36 % at most on LL_15AR's back neckline)
+    assert sorted(fig["held_lines_cm"]) == ["erikata_aki", "katahaba", "sodetsuke"]
+    for k, line in fig["held_lines_cm"].items():
+        assert line["fitted"] == pytest.approx(line["target"], rel=0.004), k
     sized = fig["sized_stretch"]
     assert sorted(sized) == [
         "eri",
