@@ -323,8 +323,10 @@ class CorrespondSettings:
     #: 4.67 mm either way, dimensions 0.52 / 3.47 -> 0.50 / 3.62 % (肩幅 0.81
     #: -> 0.55 % mean, 裄 0.27 -> 0.15, 衿肩あき 1.08 -> 1.10). On the scans
     #: coloured from their range samples the back's scanned edge lies within
-    #: about 2.5 mm of the true one along the surface (5.8 mm in at M_long_arm's
-    #: centre back, a notch of one reconstruction cell), and with the back
+    #: 2.7 mm of the true one along the surface between the 衿肩あき corners
+    #: (base_9AR, M_long_arm, tall_9AT, short_wide; 5.8 mm in at M_long_arm's
+    #: centre back, a notch of one reconstruction cell; up to 5.3 mm at the
+    #: rounded corners), and with the back
     #: neckline held (``held_dimensions``) its corners no longer slide in along
     #: the rounded edge: 2.5 -> 0 took the 13 scans from 1.87 / 4.54 mm, 0.27 /
     #: 1.04 % to 1.82 / 4.38 mm, 0.26 / 0.98 % (着丈 0.93 -> 0.69 % at most);
