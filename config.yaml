@@ -1,33 +1,35 @@
-# kimono_pipeline configuration. Lengths in cm.
+# kimono_pipeline configuration. Lengths in cm. Each stage's page in docs/method/ says
+# why a setting has its value; docs/decisions.md has the values that were tried and lost.
 manifest: raw_scans/manifest.tsv
 template: raw_scans/template
 base_scan: base_9AR
 
+# the sizing formulas (docs/tailoring.md 2.6), used by every rule that sizes a body
 sizing:
-  bolt_width: 37.88          # 1尺 narrow bolt (反物)
-  formulas: {}               # e.g. {kitake: ratio_080, sodetake: ratio_03}; see kimono_pipeline.sizing.FORMULAS
+  bolt_width: 37.88          # 1尺 narrow bolt (反物); above 38.5 a body is flagged wide_bolt
+  formulas: {}               # alternatives per dimension, e.g. {kitake: ratio_080, sodetake: ratio_03}; the choices: docs/tailoring.md 2
 
 # clean_scan: the dress form's parts are known colours of the scanning set-up
 clean:
   mannequin_colors: [[0.86, 0.76, 0.66], [0.18, 0.18, 0.2]]   # RGB in [0, 1]: skin, stand
-  color_tolerance: 0.06
-  min_component_fraction: 0.02   # of the largest component's faces
+  color_tolerance: 0.06          # a vertex this close to one of them is removed
+  min_component_fraction: 0.02   # smaller components (of the largest one's faces) are fragments
   max_hole_edges: 30             # close holes smaller than any garment opening
 
 # register_scan: similarity into the template frame (scale = unit only), cm
 register:
   voxel: 1.5                 # ICP sampling
-  yaw_hypotheses: 12
+  yaw_hypotheses: 12         # starting angles around the vertical axis
   max_corr: 6.0              # coarse ICP correspondence distance
-  fine_corr: 2.0
-  tukey_k: 1.0
+  fine_corr: 2.0             # fine ICP correspondence distance
+  tukey_k: 1.0               # robust ICP's Tukey loss
   min_fitness: 0.6           # below: the job fails and says why
-  max_rmse: 1.2
+  max_rmse: 1.2              # inlier RMSE above: the job fails and says why
 
 # correspond_scan: the base template deformed onto each registered scan, cm
-# (kimono_pipeline.correspond.CorrespondSettings has the rest of the knobs)
+# (the correspondence's settings class, CorrespondSettings, has the rest of the knobs)
 correspond:
-  stiffness: [300, 100, 30, 10, 3]  # ASAP weight per level, stiff to soft
+  stiffness: [300, 100, 30, 10, 3]  # as-rigid-as-possible weight per level, stiff to soft
   reject: [3.0, 3.0, 2.5, 2.0, 1.5]  # far-match distance per level
   iterations: 6                      # per level
   landmark_openings: [hem, fold, neck, cuff_L, cuff_R, underarm_L, underarm_R]
@@ -36,19 +38,20 @@ correspond:
   opening_margins: {hem: 0.0, fold: 0.15}  # ... but the hem's runs on past it, the fold's falls shorter
   landmark_normal: 0.0               # the openings' pull off the surface (a scanned edge curls in): 0-1
   # the pieces' stretch from the sizing of each scan's manifest body: right when the
-  # kimono was cut to the sizing formulas (the shipped scans are; 2.60 mm against 3.23
-  # without), wrong when the tailor strayed from them (1.5 % off every dimension: 3.57)
+  # kimono was cut to the sizing formulas (the shipped scans are); false for a tailor
+  # who strayed from them (the stretch is then measured on the fit, and the widths
+  # and held lines below are off too)
   sized_stretch: true
   # the same sizing, face by face: the body panels' widths across the bolt (the back
-  # neckline keeps its 8.71 cm in every size, the sides take the change)
+  # neckline keeps its width in every size, the sides take the change)
   widths: true
   # ... and lines the scan's surface does not show, held at the sizing's length:
   # the back neckline, the shoulder fold out to the armhole seam, the armhole seam
   held_dimensions: [erikata_aki, katahaba, sodetsuke]
 
 # build_parts: which garment pieces each part holds, the body measurements that
-# drive it (method.md step 2) and the dimensions it carries. The skirt layer is
-# the part of the body pieces under the ohashori fold, down to the hem.
+# drive it (docs/published_method.md, Step 2) and the dimensions it carries. The
+# skirt layer is the part of the body pieces under the ohashori fold, down to the hem.
 parts:
   upper_body:
     pieces: [migoro_L, migoro_R, okumi_L, okumi_R]
@@ -87,7 +90,7 @@ fit:
   lambda: {kitake: 1.0, maehaba: 1.0, ushirohaba: 0.5, okumihaba: 0.5, dakihaba: 0.5, yuki: 0.5,
            katahaba: 0.5, sodehaba: 0.5, sodetake: 0.5, sodetsuke: 0.5, sodeguchi: 0.5,
            miyatsuguchi: 0.5, erihaba: 0.5, erikata_aki: 0.5}
-  bounds: [-1.0, 2.0]
+  bounds: [-1.0, 2.0]        # of every blend weight
   prior_weight: 1.0
   extrapolation_limit: 0.05   # relative: a body up to 5 % outside the scanned range is fitted and flagged
 
@@ -96,13 +99,10 @@ fit:
 # is run beside it for metrics.json. render_texture: headless images of both.
 texture:
   method: global
-  # then the fitted mesh and that UV relaxed toward cloth, which barely stretches
-  # (kimono_pipeline/cloth.py): pull toward the fit per cm^2 of cloth (the collar's
-  # pinned charts: pinned_pull), rounds of a 3D and a UV step, iterations each, and
-  # how firmly the pinned charts keep their layout. 13 scans left out and 3 fresh
-  # bodies (benchmarks/texture_report.py): warp/weft p95 1.1-1.9 %; 10 rounds gave
-  # 0.1 % less in 1.25x the time; the collar held and pulled as the rest left
-  # short_wide at 2.2 %, held at 0.001 its UV error rose to 0.51 cm mean.
+  # then the fitted mesh and that UV relaxed toward cloth, which barely stretches:
+  # pull toward the fit per cm^2 of cloth (the collar's pinned charts: pinned_pull),
+  # rounds of a 3D and a UV step, iterations per step, and how firmly the pinned
+  # charts keep their place in the layout
   cloth: {enabled: true, pull: 0.003, pinned_pull: 0.0003, rounds: 8, iterations: 2, pinned_weight: 0.01}
   pattern: asanoha          # check | yagasuri | asanoha | seigaiha
   px_per_cm: 40             # of the PNG repeat (bolt.png)
