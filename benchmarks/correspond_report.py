@@ -29,12 +29,13 @@ import numpy as np
 import trimesh
 import yaml
 
-from kimono_pipeline.clean import run as clean
-from kimono_pipeline.correspond import Corresponder, _chains
-from kimono_pipeline.manifest import load_manifest
-from kimono_pipeline.measure import EDGE_SET_SCALE, UV_EDGE_SETS, dimensions
-from kimono_pipeline.register import run as register
-from kimono_pipeline.sizing import body_dimensions, sizing_options
+from kimono_pipeline.config import load_manifest
+from kimono_pipeline.correspond.solver import Corresponder
+from kimono_pipeline.mesh.measure import EDGE_SET_SCALE, UV_EDGE_SETS, dimensions
+from kimono_pipeline.mesh.topology import edge_chains
+from kimono_pipeline.scan.clean import run as clean
+from kimono_pipeline.scan.register import run as register
+from kimono_pipeline.tailoring.sizing import body_dimensions, sizing_options
 
 RAW = Path("raw_scans")
 
@@ -56,7 +57,7 @@ def ends_slide(X, true, edges) -> float:
     """How much of an edge set's length error (cm) its chains' ends make by
     lying off their true places along the chain (the true end tangents)."""
     slide = 0.0
-    for c in _chains(edges):
+    for c in edge_chains(edges):
         ta, tb = true[c[1]] - true[c[0]], true[c[-1]] - true[c[-2]]
         slide += (X[c[-1]] - true[c[-1]]) @ (tb / np.linalg.norm(tb))
         slide -= (X[c[0]] - true[c[0]]) @ (ta / np.linalg.norm(ta))

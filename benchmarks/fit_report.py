@@ -9,7 +9,7 @@ Run after the main job (it reads results/): .venv/bin/python benchmarks/fit_repo
    corresponded scans (library.build_library), that scan's manifest body is
    fitted and compared with its truth/correspondence.npy.
 3. Bodies no scan has: the generator's garment for each (the virtual tailor,
-   kimono_pipeline.synth.kimono_for) is the truth.
+   kimono_pipeline.synthetic.synth.kimono_for) is the truth.
 
 ``--truth-library`` builds the leave-one-out libraries from the generator's
 truth/correspondence.npy instead of the corresponded scans: what the fit
@@ -37,11 +37,11 @@ import numpy as np
 import yaml
 
 from kimono_pipeline import fit as fm
-from kimono_pipeline import library
-from kimono_pipeline.edge_sets import load_edge_sets
+from kimono_pipeline.config import load_manifest
 from kimono_pipeline.io import load_template
-from kimono_pipeline.manifest import load_manifest
-from kimono_pipeline.sizing import sizing_options
+from kimono_pipeline.library import build as library
+from kimono_pipeline.library.edge_sets import load_edge_sets
+from kimono_pipeline.tailoring.sizing import sizing_options
 
 FRESH = [
     {"height": 156.0, "bust": 82.0, "waist": 63.0, "hip": 90.0, "yuki": 64.0},
@@ -77,7 +77,7 @@ def loo_library(rows, V, base_scan, drop, template, parts, sets, sizing=None) ->
     others = [q for q in rows if q["id"] not in (drop, base_scan)]
     dims = None
     if sizing is not None:
-        from kimono_pipeline.sizing import body_dimensions
+        from kimono_pipeline.tailoring.sizing import body_dimensions
 
         dims = {q["id"]: body_dimensions(q, **sizing) for q in rows}
         dims["base"] = dims[base_scan]
@@ -205,7 +205,7 @@ def main() -> None:
         body = {k: r[k] for k in library.BODY_FIELDS}
         truth = np.load(raw / r["id"] / "truth/correspondence.npy")
         table[f"LOO {r['id']}"] = shape_rows(sub, pm, settings, sizing, body, truth)
-    from kimono_pipeline.synth import kimono_for, template_spec
+    from kimono_pipeline.synthetic.synth import kimono_for, template_spec
 
     spec = template_spec()
     for b in FRESH:

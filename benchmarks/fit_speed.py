@@ -22,8 +22,8 @@ import numpy as np
 import yaml
 
 from kimono_pipeline import fit as fm
-from kimono_pipeline.measure import dimensions
-from kimono_pipeline.sizing import sizing_options
+from kimono_pipeline.mesh.measure import dimensions
+from kimono_pipeline.tailoring.sizing import sizing_options
 
 
 def main() -> None:

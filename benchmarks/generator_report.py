@@ -7,13 +7,13 @@ import time
 
 import numpy as np
 
-from kimono_pipeline.measure import (
+from kimono_pipeline.mesh.measure import (
     kimono_dimensions,
     manifold_report,
     self_intersections,
     stretch_report,
 )
-from kimono_pipeline.synth import BASE, TARGETS, kimono_for, template_spec
+from kimono_pipeline.synthetic.synth import BASE, TARGETS, kimono_for, template_spec
 
 t0 = time.perf_counter()
 spec = template_spec()

@@ -31,9 +31,9 @@ import open3d as o3d
 import trimesh
 from scipy.spatial import cKDTree
 
-from kimono_pipeline.manifest import load_manifest
-from kimono_pipeline.scanner import ScannerSettings
-from kimono_pipeline.texture import bolt_color
+from kimono_pipeline.config import load_manifest
+from kimono_pipeline.synthetic.scanner import ScannerSettings
+from kimono_pipeline.texture.prints import bolt_color
 
 sys.path.insert(0, str(Path(__file__).parent))
 from correspond_report import truth_in_registered_frame  # noqa: E402

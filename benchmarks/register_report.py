@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from kimono_pipeline.clean import run as clean
-from kimono_pipeline.manifest import load_manifest
-from kimono_pipeline.register import run
+from kimono_pipeline.config import load_manifest
+from kimono_pipeline.scan.clean import run as clean
+from kimono_pipeline.scan.register import run
 
 RAW = Path("raw_scans")
 times = []

@@ -3,7 +3,7 @@
 Run after the main job: .venv/bin/python benchmarks/texture_report.py
 
 For three bodies that no scan has (truth: the virtual tailor's garment for the
-body, kimono_pipeline.synth.kimono_for) and for every target scan left out of
+body, kimono_pipeline.synthetic.synth.kimono_for) and for every target scan left out of
 the library in turn (truth: raw_scans/<id>/truth/uv_corners.npy), the body is
 fitted, its UVs corrected by both methods, and compared with the true UVs
 (per face corner, cm). Also per body: warp/weft stretch |s - 1| p95, shear p95
@@ -29,14 +29,15 @@ import yaml
 from fit_report import FRESH, kabsch_vertex_errors, loo_library
 
 from kimono_pipeline import fit as fm
-from kimono_pipeline import library, texture
-from kimono_pipeline.cloth import SETTINGS as CLOTH_SETTINGS
-from kimono_pipeline.cloth import ClothRelaxer
-from kimono_pipeline.edge_sets import load_edge_sets
+from kimono_pipeline import texture
+from kimono_pipeline.config import load_manifest
 from kimono_pipeline.io import load_template
-from kimono_pipeline.manifest import load_manifest
-from kimono_pipeline.measure import grain_report
-from kimono_pipeline.sizing import sizing_options
+from kimono_pipeline.library import build as library
+from kimono_pipeline.library.edge_sets import load_edge_sets
+from kimono_pipeline.mesh.measure import grain_report
+from kimono_pipeline.tailoring.sizing import sizing_options
+from kimono_pipeline.texture.cloth import SETTINGS as CLOTH_SETTINGS
+from kimono_pipeline.texture.cloth import ClothRelaxer
 
 #: before: the library's UV on the fitted mesh; the two UV methods; each relaxed toward cloth.
 STATES = ("before", "global", "local", "cloth_global", "cloth_local")
@@ -111,7 +112,7 @@ def main() -> None:
     pm = {p: cfg["parts"][p]["measurements"] for p in cfg["parts"]}
     settings = fm.settings_from_config(cfg["fit"])
     sizing = sizing_options(cfg["sizing"])
-    from kimono_pipeline.synth import kimono_for, template_spec
+    from kimono_pipeline.synthetic.synth import kimono_for, template_spec
 
     spec = template_spec()
     rows = {}

@@ -11,7 +11,7 @@ that is not developable cannot be flattened without stretch, so what remains is
 in the garment's shape (the sleeve bags, the shoulders and the collar), not in
 any correction. Printed per garment: the true bolt UVs and the free flattening,
 area-weighted p95 of |s - 1| over warp and weft (%) and of |shear| (deg), as
-kimono_pipeline.measure.grain_report computes them.
+kimono_pipeline.mesh.measure.grain_report computes them.
 """
 
 from pathlib import Path
@@ -19,9 +19,10 @@ from pathlib import Path
 import igl
 import numpy as np
 
-from kimono_pipeline.gltf import split_by_uv
-from kimono_pipeline.manifest import load_manifest
-from kimono_pipeline.measure import grain_report, vertex_components
+from kimono_pipeline.config import load_manifest
+from kimono_pipeline.mesh.gltf import split_by_uv
+from kimono_pipeline.mesh.measure import grain_report
+from kimono_pipeline.mesh.topology import vertex_components
 
 RAW = Path("raw_scans")
 ARAP_ITERATIONS = 100  # the figures do not change from 50 to 300

@@ -5,8 +5,18 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
+import shutil
 import sys
+import tempfile
 import time
+import traceback
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .tailoring.sizing import MEASUREMENTS
 
 log = logging.getLogger("kimono_pipeline.cli")
 
@@ -21,11 +31,7 @@ def _body_args(p):
 
 
 def _body(a) -> dict:
-    return {
-        k: getattr(a, k)
-        for k in ("height", "bust", "waist", "hip", "yuki", "neck")
-        if getattr(a, k) is not None
-    }
+    return {k: getattr(a, k) for k in MEASUREMENTS if getattr(a, k) is not None}
 
 
 def main(argv=None) -> int:
@@ -162,16 +168,21 @@ def main(argv=None) -> int:
     p.add_argument("--config", default="config.yaml", help="its template, parts, fit, sizing, texture")
     p.add_argument("--host", default="127.0.0.1", help="loopback by default")
     p.add_argument("--port", type=int, default=8765)
-    p.add_argument("--three", default=None, help="three.js npm package directory (default: web/node_modules)")
+    p.add_argument(
+        "--three",
+        default=None,
+        help="a three.js npm package directory (default: the copy shipped in the package)",
+    )
 
     a = ap.parse_args(argv)
     _progress_to_stderr(a.quiet)
     try:
         return _dispatch(a)
-    except (ValueError, OSError) as exc:  # SizingError, ManifestError, FitError, ..., unreadable files
+    except (
+        InputError,
+        OSError,
+    ) as exc:  # the package's user errors and unreadable files; a bug keeps its traceback
         if a.verbose:
-            import traceback
-
             traceback.print_exc()
         print(f"kimono-pipeline {a.cmd}: error: {exc}", file=sys.stderr)
         return 2
@@ -188,21 +199,16 @@ class _staged:
     nothing of the earlier ones (and an existing ``out`` keeps its files)."""
 
     def __init__(self, out):
-        from pathlib import Path
 
         self.out = Path(out)
 
     def __enter__(self):
-        import tempfile
-        from pathlib import Path
 
         self.out.parent.mkdir(parents=True, exist_ok=True)
         self.tmp = Path(tempfile.mkdtemp(prefix=f".{self.out.name}.", suffix=".tmp", dir=self.out.parent))
         return self.tmp
 
     def __exit__(self, kind, exc, tb):
-        import os
-        import shutil
 
         try:
             if kind is None:
@@ -232,12 +238,12 @@ def _progress_to_stderr(quiet: bool) -> None:
 
 def _dispatch(a) -> int:
     if a.cmd == "sizing":
-        from .sizing import DIMENSION_NAMES, tailoring_dimensions
+        from .tailoring.sizing import DIMENSION_NAMES, tailoring_dimensions
 
         formulas = {}
         for item in a.formula:
             if "=" not in item:
-                raise ValueError(f"--formula expects NAME=CHOICE, got {item!r}")
+                raise InputError(f"--formula expects NAME=CHOICE, got {item!r}")
             k, v = item.split("=", 1)
             formulas[k] = v
         kw = {"formulas": formulas}
@@ -251,14 +257,14 @@ def _dispatch(a) -> int:
                 print(f"{k:14s} {d[k]:8.2f} cm")
         return 0
     if a.cmd == "synth":
-        from .synth import run_synth, template_spec
+        from .synthetic.synth import run_synth, template_spec
 
         spec = template_spec() if a.template is None else _spec_from_template(a.template)
         rep = run_synth(_body(a), seed=a.seed, out=a.out, spec=spec)
         print(json.dumps(rep))
         return 0
     if a.cmd == "make-raw-scans":
-        from .synth import make_raw_scans
+        from .synthetic.synth import make_raw_scans
 
         t0 = time.perf_counter()
         rep = make_raw_scans(a.out)
@@ -267,28 +273,24 @@ def _dispatch(a) -> int:
         print(f"generated {len(rep)} scans in {time.perf_counter() - t0:.1f} s")
         return 0
     if a.cmd == "validate":
-        from .manifest import load_config, load_manifest
+        from .config import load_config, load_manifest
 
         cfg = load_config(a.config)
         rows = load_manifest(a.manifest or cfg["manifest"])
         ids = [r["id"] for r in rows]
         if cfg["base_scan"] not in ids:
-            raise ValueError(f"{a.config}: key 'base_scan': {cfg['base_scan']!r} is not a manifest id")
+            raise InputError(f"{a.config}: key 'base_scan': {cfg['base_scan']!r} is not a manifest id")
         print(f"ok: {len(rows)} scans, {len(cfg['bodies'])} bodies")
         return 0
     if a.cmd == "clean-scan":
-        from pathlib import Path
-
-        from .clean import run as run_clean
+        from .scan.clean import run as run_clean
 
         out = Path(a.out)
         print(json.dumps(run_clean(a.scan, out / "clean.ply", out / "clean.json")))
         return 0
     if a.cmd == "register-scan":
-        from pathlib import Path
-
-        from .clean import run as run_clean
-        from .register import run
+        from .scan.clean import run as run_clean
+        from .scan.register import run
 
         with _staged(a.out) as out:
             run_clean(a.scan, out / "clean.ply", out / "clean.json")
@@ -298,11 +300,10 @@ def _dispatch(a) -> int:
         print(json.dumps({k: fig[k] for k in ("unit", "fitness", "inlier_rmse_cm", "yaw_deg")}))
         return 0
     if a.cmd in ("correspond-scan", "process-scan"):
-        from pathlib import Path
-
-        from .correspond import run as run_correspond
-        from .manifest import ManifestError, load_config, meta_body
-        from .sizing import body_dimensions, sizing_options
+        from .config import ManifestError, load_config
+        from .correspond.stage import run as run_correspond
+        from .scan.files import meta_body
+        from .tailoring.sizing import body_dimensions, sizing_options
 
         body = meta_body(a.scan) if a.scan else None
         sizing, stage = {}, {"clean": {}, "register": {}, "correspond": {}}
@@ -313,7 +314,7 @@ def _dispatch(a) -> int:
         if body is not None:
             try:
                 body_dimensions(body, **sizing)
-            except ValueError as exc:
+            except InputError as exc:
                 raise ManifestError(f"{Path(a.scan) / 'meta.yaml'}: field 'body_cm': {exc}") from None
         else:
             log.warning(
@@ -322,8 +323,8 @@ def _dispatch(a) -> int:
         with _staged(a.out) as out:
             registered = Path(a.registered) if a.cmd == "correspond-scan" else out / "registered.ply"
             if a.cmd == "process-scan":
-                from .clean import run as run_clean
-                from .register import run as run_register
+                from .scan.clean import run as run_clean
+                from .scan.register import run as run_register
 
                 log.info("process-scan: 1/3 clean %s", a.scan)
                 run_clean(a.scan, out / "clean.ply", out / "clean.json", **stage["clean"])
@@ -349,24 +350,22 @@ def _dispatch(a) -> int:
         print(json.dumps({k: fig[k] for k in ("surface_distance_cm", "openings_used", "sized_stretch")}))
         return 0
     if a.cmd == "fit":
-        from pathlib import Path
-
+        from .config import load_config
         from .fit import run as run_fit
-        from .manifest import load_config
 
         cfg = load_config(a.config)
         if not Path(a.library).is_file():
-            raise ValueError(f"{a.library}: library not found (build it: snakemake --cores 2)")
+            raise InputError(f"{a.library}: library not found (build it: snakemake --cores 2)")
         fig = run_fit(a.library, _body(a), a.out, parts=cfg["parts"], fit=cfg["fit"], sizing=cfg["sizing"])
         keys = ("rel_error_mean", "rel_error_max", "base_rel_error_mean", "extrapolation", "fit_ms")
         print(json.dumps({k: fig[k] for k in keys}))
         return 0
     if a.cmd in ("correct-texture", "render-texture"):
-        from .manifest import load_config
+        from .config import load_config
 
         cfg = load_config(a.config)
         if a.cmd == "correct-texture":
-            from .texture import run as run_texture
+            from .texture.stage import run as run_texture
 
             fig = run_texture(
                 a.fitted,
@@ -381,7 +380,7 @@ def _dispatch(a) -> int:
             )
             print(json.dumps({k: fig[k] for k in ("before", "global", "local", "cloth", "ms") if k in fig}))
         else:
-            from .render import run as run_render
+            from .texture.render import run as run_render
 
             tx = cfg["texture"]
             names = run_render(
@@ -398,7 +397,7 @@ def _dispatch(a) -> int:
     if a.cmd in ("build-parts", "build-edge-sets", "build-library"):
         return _library_stages(a)
     if a.cmd == "report":
-        from .manifest import load_config
+        from .config import load_config
         from .report import inputs_from_results, run
 
         names = [b["name"] for b in load_config(a.config)["bodies"]]
@@ -406,32 +405,30 @@ def _dispatch(a) -> int:
         print(json.dumps({"out": a.out, "bytes": size}))
         return 0
     if a.cmd == "serve":
-        from .manifest import load_config
-        from .serve import run
+        from .config import load_config
+        from .serve.app import run
 
         run(a.library, load_config(a.config), host=a.host, port=a.port, three_dir=a.three)
         return 0
     if a.cmd in ("summarize-scans", "measure-scan"):
-        from pathlib import Path
-
-        from .manifest import load_config, load_manifest
+        from .config import load_config, load_manifest
 
         cfg = load_config(a.config)
         rows = load_manifest(cfg["manifest"])
         if a.cmd == "summarize-scans":
-            from .summary import run_table
+            from .scan.summary import run_table
 
             jsons = [Path(a.summaries) / f"{r['id']}.json" for r in rows]
             missing = [str(j) for j in jsons if not j.is_file()]
             if missing:
-                raise ValueError(f"{missing[0]}: missing: run summarize-scan for every manifest row first")
+                raise InputError(f"{missing[0]}: missing: run summarize-scan for every manifest row first")
             print(json.dumps({"scans": run_table(jsons, cfg["manifest"], a.out), "out": a.out}))
             return 0
-        from .library import run_measure
+        from .library.build import run_measure
 
         row = next((r for r in rows if r["id"] == a.id), None)
         if row is None:
-            raise ValueError(f"--id: {a.id!r} is not an id of {cfg['manifest']}")
+            raise InputError(f"--id: {a.id!r} is not an id of {cfg['manifest']}")
         src = Path(a.corresponded)
         fig = run_measure(
             a.id, row, src / f"{a.id}.ply", src / f"{a.id}.json", cfg["template"], a.edge_sets, a.out,
@@ -440,7 +437,7 @@ def _dispatch(a) -> int:
         print(json.dumps(fig["checked_against_sizing"]))
         return 0
     if a.cmd == "summarize-scan":
-        from .summary import run
+        from .scan.summary import run
 
         print(json.dumps(run(a.scan, a.out)))
         return 0
@@ -448,11 +445,11 @@ def _dispatch(a) -> int:
 
 
 def _library_stages(a) -> int:
-    from pathlib import Path
 
-    from . import edge_sets, library, parts
-    from .manifest import load_config, load_manifest
-    from .sizing import sizing_options
+    from .config import load_config, load_manifest
+    from .library import build as library
+    from .library import edge_sets, parts
+    from .tailoring.sizing import sizing_options
 
     cfg = load_config(a.config)
     if a.cmd == "build-library":  # every input first: no stage output is written for a run that cannot end
@@ -462,7 +459,7 @@ def _library_stages(a) -> int:
         for r in rows:
             for f in (plys[r["id"]], src / f"{r['id']}.json"):
                 if not f.is_file():
-                    raise ValueError(f"{f}: missing: run correspond-scan for scan {r['id']} first")
+                    raise InputError(f"{f}: missing: run correspond-scan for scan {r['id']} first")
     with _staged(a.out) as out:
         fig = parts.run(cfg["template"], out / "parts.npz", out / "parts.json", parts=cfg["parts"])
         if a.cmd == "build-parts":
@@ -491,16 +488,15 @@ def _library_stages(a) -> int:
 
 
 def _spec_from_template(path) -> dict:
-    import numpy as np
 
-    from .synth import template_spec
+    from .synthetic.synth import template_spec
 
     with np.load(f"{path}/template.npz") as z:
         spec = json.loads(str(z["spec_json"]))
     # the weld map is rebuilt from the same spec (deterministic)
     full = template_spec()
     if {k: v for k, v in full.items() if k != "_weld"} != spec:
-        raise ValueError(f"{path}/template.npz: field 'spec_json' differs from this generator's")
+        raise InputError(f"{path}/template.npz: field 'spec_json' differs from this generator's")
     return full
 
 

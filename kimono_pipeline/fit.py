@@ -1,12 +1,12 @@
 """Fit a body: tailoring dimensions -> blend weights per part -> one kimono.
 
-The method (method.md, step 2): per part ``k`` blend weights ``W_k`` (one per
+The method (docs/published_method.md, step 2): per part ``k`` blend weights ``W_k`` (one per
 target) minimise the weighted L1 of the relative dimension residuals,
 ``sum_i lambda_i |d_i(W) - d*_i| / d*_i``, where ``d*`` are the tailoring
-dimensions of the body (:mod:`kimono_pipeline.sizing`) and ``d(W)`` the same
+dimensions of the body (:mod:`kimono_pipeline.tailoring.sizing`) and ``d(W)`` the same
 dimensions measured along the edge sets of the blended mesh.
 
-What we add, from the measured fit spike (research/fit_spike.md):
+What we add, from the measured fit spike (docs/research/fit_spike.md):
 
 - **Prior.** The dimensions leave the shape between the measured edges free;
   weights are pulled toward a linear regression of the library's shapes on the
@@ -18,7 +18,7 @@ What we add, from the measured fit spike (research/fit_spike.md):
   together on that blended mesh. Seams therefore coincide and the dimensions
   are met on the joined garment, not on loose parts.
 - **Rows.** The library's shapes are in the template's rows
-  (:func:`kimono_pipeline.rows.to_template_rows`); a body whose key rows lie
+  (:func:`kimono_pipeline.mesh.rows.to_template_rows`); a body whose key rows lie
   elsewhere (the sizing steps 袖付 and 衽下がり at 150 cm, 繰越 at a bust of
   90) has its weights fitted to its lines as they measure in those rows, and
   its blend moved to its own rows before the dimensions are corrected.
@@ -31,18 +31,23 @@ Lengths in cm.
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.spatial import cKDTree
 
-from .measure import EDGE_SET_SCALE
-
-
-class FitError(ValueError):
-    """A body the library cannot fit (names the measurement and the range)."""
+from .errors import FitError
+from .io import load_library, round_floats, write_bytes, write_json, write_ply
+from .mesh.gltf import glb_bytes
+from .mesh.measure import EDGE_SET_SCALE, dimensions
+from .mesh.rows import depth_derivative, dims_row_shift, move_rows, skirt_faces, template_rows
+from .mesh.topology import vertex_components
+from .tailoring.sizing import MEASUREMENTS, body_dimensions
 
 
 @dataclass(frozen=True)
@@ -104,7 +109,6 @@ def part_blend(V, F, face_part, n_parts, *, screening, links=None) -> np.ndarray
 
 def skirt_links(V, face_part, F, skirt_part: int, upper_parts, distance: float) -> np.ndarray:
     """(l, 2) int: each skirt vertex within ``distance`` of the upper body, with its nearest upper vertex."""
-    from scipy.spatial import cKDTree  # noqa: PLC0415
 
     skirt = np.unique(F[face_part == skirt_part])
     upper = np.unique(F[np.isin(face_part, upper_parts)])
@@ -124,7 +128,7 @@ class Fitter:
         Part name -> the body measurements that drive it (config.yaml ``parts``).
     settings : FitSettings
     sizing : dict, optional
-        ``bolt_width`` and ``formulas`` for :func:`kimono_pipeline.sizing.tailoring_dimensions`.
+        ``bolt_width`` and ``formulas`` for :func:`kimono_pipeline.tailoring.sizing.tailoring_dimensions`.
     """
 
     def __init__(
@@ -216,16 +220,13 @@ class Fitter:
             self._prior.append((use, mu, sd, H))
 
     def _init_rows(self) -> None:
-        """The template's rows (:func:`kimono_pipeline.rows.template_rows`), when
+        """The template's rows (:func:`kimono_pipeline.mesh.rows.template_rows`), when
         the library says which template it was built on (``template_dims_json``):
         its shapes lie in the template's rows, and a body whose key rows lie
         elsewhere gets its rows moved there after the blend."""
         self.rows = None
         if "template_dims_json" not in self.library:
             return
-        import json  # noqa: PLC0415
-
-        from .rows import depth_derivative, skirt_faces, template_rows  # noqa: PLC0415
 
         lib = self.library
         tdims = json.loads(str(lib["template_dims_json"]))
@@ -233,7 +234,6 @@ class Fitter:
         self.rows = template_rows(self.F, lib["uv_corners"], lib["piece"], lib["piece_names"], tdims, skirt)
         self.row_D = depth_derivative(self.F, lib["uv_corners"], self.rows)
         self._row_edges = {d: lib[f"edges__{d}"] for d in self.dim_names}
-        from .measure import dimensions  # noqa: PLC0415
 
         self._row_base_dims = dimensions(self.base, self._row_edges)
         self._row_D_base = self.row_D @ self.base  # the base's derivative along the depth
@@ -243,12 +243,10 @@ class Fitter:
         those of tailoring dimensions ``target``; None when there is none."""
         if self.rows is None:
             return None
-        from .rows import dims_row_shift  # noqa: PLC0415
 
         return dims_row_shift(self.rows, target, to_template=False)
 
     def _to_rows(self, X: np.ndarray, shift: np.ndarray | None) -> np.ndarray:
-        from .rows import move_rows  # noqa: PLC0415
 
         return X if shift is None else move_rows(X, self.row_D, shift)
 
@@ -257,7 +255,6 @@ class Fitter:
         same line in the rows of ``shift``, on the base shape."""
         if shift is None:
             return np.ones(len(self.dim_names))
-        from .measure import dimensions  # noqa: PLC0415
 
         a = self._row_base_dims
         b = dimensions(self.base + shift[:, None] * self._row_D_base, self._row_edges)  # move_rows(base)
@@ -265,7 +262,6 @@ class Fitter:
 
     def tailoring(self, body: dict) -> dict:
         """Tailoring dimensions (cm) of ``body`` with this fitter's sizing options."""
-        from .sizing import body_dimensions  # noqa: PLC0415
 
         return body_dimensions(body, **self.sizing)
 
@@ -283,7 +279,6 @@ class Fitter:
         # it: Z (n, u), the response of every vertex to a push at U, is solved and
         # kept piece by piece (vertices of the piece, its columns of U, Z^T of
         # both, row-major), half of the whole Z on the template and half the work
-        from .measure import vertex_components  # noqa: PLC0415
 
         comp = vertex_components(F, n)
         self.ZUU = np.zeros((len(self.U), len(self.U)))
@@ -446,7 +441,6 @@ class Fitter:
         V = self._to_rows(self.shape(W), shift)
         if self.settings.dimension_correction:
             V = self.correct(V, t)
-        from .measure import dimensions  # noqa: PLC0415
 
         achieved = dimensions(V, {d: self.library[f"edges__{d}"] for d in self.dim_names})
         return {
@@ -468,21 +462,7 @@ def fit_body(fitter: Fitter, body: dict) -> tuple[dict, dict]:
     return fitter.fit({**body, "yuki": body.get("yuki") or target["yuki"]}, target), target
 
 
-#: Arrays of library.npz that fitting reads (:func:`kimono_pipeline.library.build_library`).
-LIBRARY_FIELDS = (
-    "base_V", "F", "uv_corners", "piece", "face_part", "part_names", "target_names", "target_offsets",
-    "dimension_names", "dimensions", "body_fields", "body_measurements",
-)  # fmt: skip
-
-
-def load_library(path) -> dict:
-    """The arrays of a library.npz, as a dict (cm); raises :class:`FitError` naming
-    the file for a missing, unreadable or incomplete one."""
-    from .io import load_npz  # noqa: PLC0415
-
-    return load_npz(path, "library", LIBRARY_FIELDS, FitError)
-
-
+#: Arrays of library.npz that fitting reads (:func:`kimono_pipeline.library.build.build_library`).
 def seam_crease(V, F, face_part, V_ref) -> dict:
     """Dihedral-angle change (degrees) against ``V_ref`` on the edges between two parts and on all edges.
 
@@ -550,17 +530,12 @@ def settings_from_config(cfg: dict) -> FitSettings:
 
 def run(library_npz, body: dict, out_dir, *, parts: dict, fit: dict, sizing: dict | None = None) -> dict:
     """Stage ``fit_body``: library + body measurements -> kimono.ply, kimono.glb, fit.json (cm; glb in m)."""
-    from pathlib import Path  # noqa: PLC0415
-
-    from .gltf import glb_bytes  # noqa: PLC0415
-    from .io import round_floats, write_bytes, write_json, write_ply  # noqa: PLC0415
 
     t0 = time.perf_counter()
     lib = load_library(library_npz)
     sizing = {k: v for k, v in dict(sizing or {}).items() if k in ("bolt_width", "formulas")}
     sizing["formulas"] = dict(sizing.get("formulas", {}))
-    keys = ("height", "bust", "waist", "hip", "yuki", "neck")
-    measures = {k: body[k] for k in keys if body.get(k) is not None}
+    measures = {k: body[k] for k in MEASUREMENTS if body.get(k) is not None}
     fitter = Fitter(
         lib, {p: parts[p]["measurements"] for p in parts}, settings_from_config(fit), sizing=sizing
     )

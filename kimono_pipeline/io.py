@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import struct
 import tempfile
 import zipfile
 import zlib
@@ -15,6 +16,8 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+
+from .errors import FitError, InputError, ManifestError
 
 
 @contextmanager
@@ -151,7 +154,7 @@ def write_obj(
     write_text(path, "\n".join(lines) + "\n")
 
 
-def load_npz(path, what: str, fields=(), error=ValueError) -> dict:
+def load_npz(path, what: str, fields=(), error=InputError) -> dict:
     """Every array of an .npz (no pickles), checked: a missing file, one that is no
     intact .npz (truncated, another format) or that lacks one of ``fields``
     raises ``error`` naming the file and what was expected, in one line."""
@@ -191,3 +194,60 @@ def load_template(template_dir) -> dict:
     t["info"] = json.loads(str(t["info_json"]))
     t["path"] = str(path)
     return t
+
+
+def load_ply(ply, error=None):
+    """``(mesh, V (n, 3) float, F (m, 3) int)`` of a PLY, loaded with
+    ``process=False``; a missing, unreadable, empty or non-finite file raises
+    ``error`` (default :class:`ManifestError`) naming the file."""
+    import trimesh  # noqa: PLC0415
+
+    error = error or ManifestError
+    ply = Path(ply)
+    if not ply.is_file():
+        raise error(f"{ply}: file not found")
+    try:
+        mesh = trimesh.load(ply, process=False, force="mesh")
+    except Exception as exc:  # trimesh raises many types on broken files
+        why = " ".join(str(exc).split())
+        raise error(f"{ply}: cannot read PLY ({why}); expected a complete PLY mesh") from None
+    V = np.asarray(mesh.vertices, float)
+    F = np.asarray(mesh.faces, np.int64)
+    if len(V) == 0 or len(F) == 0:
+        raise error(f"{ply}: empty or truncated mesh (no vertices or faces)")
+    if not np.isfinite(V).all():
+        raise error(f"{ply}: vertex coordinates contain NaN or infinity")
+    return mesh, V, F
+
+
+def png_bytes(image: np.ndarray, *, px_per_cm: float | None = None) -> bytes:
+    """A PNG of an (h, w, 3) uint8 image; ``px_per_cm`` goes into its pHYs chunk
+    (pixels per metre), so viewers know the physical scale."""
+
+    img = np.ascontiguousarray(image, dtype=np.uint8)
+    h, w, _ = img.shape
+
+    def chunk(kind, data):
+        body = kind + data
+        return struct.pack(">I", len(data)) + body + struct.pack(">I", zlib.crc32(body) & 0xFFFFFFFF)
+
+    raw = b"".join(b"\0" + img[y].tobytes() for y in range(h))
+    out = b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+    if px_per_cm:
+        ppm = int(round(px_per_cm * 100))
+        out += chunk(b"pHYs", struct.pack(">IIB", ppm, ppm, 1))
+    return out + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b"")
+
+
+LIBRARY_FIELDS = (
+    "base_V", "F", "uv_corners", "piece", "face_part", "part_names", "target_names", "target_offsets",
+    "dimension_names", "dimensions", "body_fields", "body_measurements",
+)  # fmt: skip
+
+
+def load_library(path) -> dict:
+    """The arrays of a library.npz, as a dict (cm); raises
+    :class:`~kimono_pipeline.errors.FitError` naming
+    the file for a missing, unreadable or incomplete one."""
+
+    return load_npz(path, "library", LIBRARY_FIELDS, FitError)

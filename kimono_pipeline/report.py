@@ -24,6 +24,7 @@ import html
 import json
 from pathlib import Path
 
+from .errors import InputError
 from .io import write_text
 
 #: the renders shown per body, in this order (render.run writes them)
@@ -86,7 +87,7 @@ def _read_json(path) -> dict:
     try:
         return json.loads(Path(path).read_text())
     except (OSError, ValueError) as e:
-        raise ValueError(f"{path}: cannot read the JSON the report needs ({e})") from e
+        raise InputError(f"{path}: cannot read the JSON the report needs ({e})") from e
 
 
 def scans_section(summary_tsv, stage_jsons: dict) -> str:

@@ -27,24 +27,25 @@ SEVEN_BODIES = [
 
 @pytest.fixture(scope="session")
 def template_spec():
-    from kimono_pipeline.synth import template_spec as ts
+    from kimono_pipeline.synthetic.synth import template_spec as ts
 
     return ts()
 
 
 @pytest.fixture(scope="session")
 def seven_kimono(template_spec):
-    from kimono_pipeline.synth import kimono_for
+    from kimono_pipeline.synthetic.synth import kimono_for
 
     return [kimono_for(b, template_spec) for b in SEVEN_BODIES]
 
 
 def _truth_library(spec, rows: bool):
-    from kimono_pipeline import edge_sets as es
-    from kimono_pipeline import library, parts
     from kimono_pipeline.io import load_template
-    from kimono_pipeline.sizing import body_dimensions
-    from kimono_pipeline.synth import BASE, TARGETS, kimono_for
+    from kimono_pipeline.library import build as library
+    from kimono_pipeline.library import edge_sets as es
+    from kimono_pipeline.library import parts
+    from kimono_pipeline.synthetic.synth import BASE, TARGETS, kimono_for
+    from kimono_pipeline.tailoring.sizing import body_dimensions
 
     t = load_template(ROOT / "raw_scans" / "template")
     fp, names, seams = parts.build_parts(t["V"], t["F"], t["face_part"], t["part_names"], CFG["parts"])
@@ -76,7 +77,7 @@ def _truth_library(spec, rows: bool):
 def truth_library(template_spec):
     """A library of the virtual tailor's own garments for base + LIBRARY_IDS (perfect
     correspondence), and the tailor's garment for FRESH: (library arrays, Kimono)."""
-    from kimono_pipeline.synth import kimono_for
+    from kimono_pipeline.synthetic.synth import kimono_for
 
     return _truth_library(template_spec, rows=False), kimono_for(FRESH, template_spec)
 

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from kimono_pipeline.bolt import LayoutError, cutting_layout
-from kimono_pipeline.sizing import tailoring_dimensions
+from kimono_pipeline.tailoring.bolt import LayoutError, cutting_layout
+from kimono_pipeline.tailoring.sizing import tailoring_dimensions
 
 
 @pytest.fixture
@@ -22,7 +22,7 @@ def test_layout_has_eight_parts_inside_the_bolt_without_overlap(dims):
         for b in boxes[i + 1 :]:
             overlap = min(a[2], b[2]) - max(a[0], b[0]) > 1e-9 and min(a[3], b[3]) - max(a[1], b[1]) > 1e-9
             assert not overlap
-    # kimono_tailoring.md 3.2: a standard body uses about 11.7-12.7 m of bolt
+    # docs/tailoring.md 3.2: a standard body uses about 11.7-12.7 m of bolt
     assert 1100 < lay.used_length < 1300
 
 

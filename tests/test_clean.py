@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from kimono_pipeline.clean import run
+from kimono_pipeline.scan.clean import run
 from tests.conftest import RAW
 
 

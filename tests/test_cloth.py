@@ -1,4 +1,4 @@
-"""Cloth relaxation (kimono_pipeline.cloth) against analytic shapes and the virtual tailor.
+"""Cloth relaxation (kimono_pipeline.texture.cloth) against analytic shapes and the virtual tailor.
 
 Truths: a sheet rolled onto a cylinder is developable, so its exact development
 is its UV; a cylinder of another radius has a known arc length; the polar
@@ -11,9 +11,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from kimono_pipeline import cloth
-from kimono_pipeline.measure import grain_report
-from kimono_pipeline.texture import W_ANCHOR
+from kimono_pipeline.mesh.measure import grain_report
+from kimono_pipeline.texture import cloth
+from kimono_pipeline.texture.uv import W_ANCHOR
 
 
 def test_polar_factors_are_those_of_the_svd():
@@ -136,7 +136,7 @@ def test_a_fresh_body_relaxed_is_cloth_with_its_tailors_uv_and_lines(truth_libra
     from kimono_pipeline import fit as fm
     from kimono_pipeline import texture as tx
     from kimono_pipeline.io import load_template
-    from kimono_pipeline.measure import dimensions
+    from kimono_pipeline.mesh.measure import dimensions
     from tests.conftest import CFG, FRESH, ROOT
     from tests.test_fit import _kabsch_mm as kabsch_vertex_errors
 

@@ -16,26 +16,23 @@ import numpy as np
 import pytest
 import trimesh
 
-from kimono_pipeline.clean import run as clean
-from kimono_pipeline.correspond import (
-    Corresponder,
-    CorrespondError,
-    CorrespondSettings,
-    _chains,
-    _rotations,
+from kimono_pipeline.config import load_manifest
+from kimono_pipeline.correspond.openings import (
     closest_on_segments,
     loop_gaps,
     opening_segments,
-    run,
     scan_boundary_segments,
     smooth_loop,
     template_openings,
-    vertex_normals,
 )
+from kimono_pipeline.correspond.settings import CorrespondError, CorrespondSettings
+from kimono_pipeline.correspond.solver import Corresponder, _rotations
+from kimono_pipeline.correspond.stage import run
 from kimono_pipeline.io import write_ply, write_text
-from kimono_pipeline.manifest import load_manifest
-from kimono_pipeline.measure import dimensions
-from kimono_pipeline.register import run as register
+from kimono_pipeline.mesh.measure import dimensions
+from kimono_pipeline.mesh.topology import edge_chains, vertex_normals
+from kimono_pipeline.scan.clean import run as clean
+from kimono_pipeline.scan.register import run as register
 
 RAW = Path(__file__).resolve().parents[1] / "raw_scans"
 TEMPLATE = RAW / "template"
@@ -134,7 +131,7 @@ def test_centre_back_is_the_two_chains_of_the_kitake_line():
     # the two chains are the whole line: 着丈 on the template, and the template arc from the top
     length = np.linalg.norm(np.diff(lower, axis=0), axis=1).sum() + co.cb_from_top[0]
     assert length == pytest.approx(dims["kitake"], rel=0.002)
-    assert [len(c) for c in _chains(np.array([[0, 1], [1, 2], [5, 4]]))] == [3, 2]
+    assert [len(c) for c in edge_chains(np.array([[0, 1], [1, 2], [5, 4]]))] == [3, 2]
     with pytest.raises(CorrespondError, match="two chains"):
         Corresponder(V, F, fp, names, uv, template_dims=dims, centre_back=E[: len(E) // 3])
 
@@ -271,7 +268,7 @@ def test_correspondence_error_against_truth(
     with np.load(TEMPLATE / "template.npz") as t:
         names = [str(p) for p in t["part_names"]]
         sleeves = np.unique(t["F"][np.isin(t["face_part"], [names.index("sode_L"), names.index("sode_R")])])
-        centre_back = _chains(t["edges_kitake"])
+        centre_back = edge_chains(t["edges_kitake"])
     # a sleeve slides freely up and down in its own plane: its height is the top fold's
     assert abs(10.0 * (X - true)[sleeves, 1].mean()) < sleeve_dy_mm
     # the back, smooth, slides along itself: 着丈 holds it
@@ -451,8 +448,8 @@ def test_holes_and_remeshing_give_the_same_mesh(tmp_path, change):
 def test_sized_stretch_is_the_true_pieces_stretch():
     """The stretch the sizing gives each piece against the generator's true UVs
     of that size (area-weighted ratio of UV extents per stretch group)."""
-    from kimono_pipeline.correspond import Corresponder
-    from kimono_pipeline.sizing import body_dimensions
+    from kimono_pipeline.correspond.solver import Corresponder
+    from kimono_pipeline.tailoring.sizing import body_dimensions
 
     with np.load(TEMPLATE / "template.npz") as t:
         TV, TF, fp, names, uv = (
@@ -494,8 +491,8 @@ def test_key_row_stretch_is_the_true_rows_stretch():
     between two key rows; across the 身八つ口's bottom -> 剣先 interval of the
     body, where the generator puts one more row (the fronts' crossing, a
     matter of drape) that the sizing does not give, exact in sum."""
-    from kimono_pipeline.rows import KEY_ROW_PIECES, key_row_depths
-    from kimono_pipeline.sizing import body_dimensions
+    from kimono_pipeline.mesh.rows import KEY_ROW_PIECES, key_row_depths
+    from kimono_pipeline.tailoring.sizing import body_dimensions
 
     with np.load(TEMPLATE / "template.npz") as t:
         TV, TF, fp, uv = t["V"], t["F"], t["face_part"], t["uv_corners"]
@@ -596,7 +593,7 @@ def test_width_stretch_is_the_true_faces_stretch():
     beside the centre back the neckline keeps its width, the sides take the
     back's change, the fronts go from 前幅 to 抱幅 to the shoulder's; the
     skirt's back is 後幅 wide, its front 前幅 at the hem."""
-    from kimono_pipeline.sizing import body_dimensions
+    from kimono_pipeline.tailoring.sizing import body_dimensions
 
     with np.load(TEMPLATE / "template.npz") as t:
         TV, TF, fp, uv = t["V"], t["F"], t["face_part"], t["uv_corners"]

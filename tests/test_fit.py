@@ -13,8 +13,8 @@ import sys
 import numpy as np
 import pytest
 
-from kimono_pipeline import edge_sets as es
 from kimono_pipeline import fit as fm
+from kimono_pipeline.library import edge_sets as es
 from tests.conftest import CFG, FRESH, ROOT
 
 PM = {p: CFG["parts"][p]["measurements"] for p in CFG["parts"]}
@@ -141,7 +141,7 @@ def test_cli_fit_writes_mesh_glb_and_the_published_table(library_file, tmp_path,
     assert set(kitake) == {"target_cm", "achieved_cm", "rel_error", "base_rel_error"}
     assert abs(kitake["rel_error"]) < 1e-6 and abs(kitake["base_rel_error"]) > 5e-3
     assert fig["extrapolation"] is False and set(fig["weights"]) == set(CFG["parts"])
-    from kimono_pipeline.manifest import load_ply
+    from kimono_pipeline.io import load_ply
 
     _, V, F = load_ply(tmp_path / "a/kimono.ply")
     assert np.array_equal(F, truth_library[0]["F"])
@@ -205,7 +205,7 @@ def test_a_body_under_150_cm_blends_in_the_template_s_rows(truth_library, truth_
     library's garments, is so cut). Blended in the template's rows and moved to
     the body's own key rows after, a 149 cm body's kimono is nearer the
     generator's; one above 150 cm with a bust under 90 is not moved at all."""
-    from kimono_pipeline.synth import kimono_for
+    from kimono_pipeline.synthetic.synth import kimono_for
 
     small = {"height": 149.0, "bust": 80.0, "waist": 61.0, "hip": 88.0, "yuki": 62.0}
     truth = kimono_for(small, template_spec).V

@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from kimono_pipeline.bolt import PART_ID
-from kimono_pipeline.constants import DIMENSION_RTOL, STRETCH_AREA_FRACTION, STRETCH_RANGE
-from kimono_pipeline.measure import (
+from kimono_pipeline.mesh.measure import (
     kimono_dimensions,
     manifold_report,
     self_intersections,
     stretch_report,
 )
+from kimono_pipeline.tailoring.bolt import PART_ID
+from kimono_pipeline.tailoring.constants import DIMENSION_RTOL, STRETCH_AREA_FRACTION, STRETCH_RANGE
 
 #: Dimensions the worn surface shows. Not shown: 合褄幅 and 褄下 (the 衿先 is
 #: folded inside the おはしょり), 衽下がり (under the collar).
@@ -69,7 +69,7 @@ def test_the_dress_form_never_cuts_into_the_garment(seven_kimono, i):
     collars are pulled back least)."""
     import trimesh
 
-    from kimono_pipeline.mannequin import NECK_GAP, build_mannequin
+    from kimono_pipeline.synthetic.mannequin import NECK_GAP, build_mannequin
     from tests.conftest import SEVEN_BODIES
 
     k = seven_kimono[i]
@@ -109,7 +109,7 @@ def test_ohashori_uv_jump_is_the_length_the_fold_takes_up(seven_kimono):
 
 
 def test_generator_is_deterministic(template_spec, seven_kimono):
-    from kimono_pipeline.synth import kimono_for
+    from kimono_pipeline.synthetic.synth import kimono_for
     from tests.conftest import SEVEN_BODIES
 
     again = kimono_for(SEVEN_BODIES[3], template_spec)

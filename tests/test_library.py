@@ -13,11 +13,12 @@ import numpy as np
 import pytest
 import yaml
 
-from kimono_pipeline import edge_sets as es
-from kimono_pipeline import library, parts
-from kimono_pipeline.constants import EDGE_SET_TEMPLATE_RTOL
-from kimono_pipeline.gltf import glb_bytes, split_by_uv
 from kimono_pipeline.io import load_template, round_floats, write_ply
+from kimono_pipeline.library import build as library
+from kimono_pipeline.library import edge_sets as es
+from kimono_pipeline.library import parts
+from kimono_pipeline.mesh.gltf import glb_bytes, split_by_uv
+from kimono_pipeline.tailoring.constants import EDGE_SET_TEMPLATE_RTOL
 from tests.conftest import ROOT
 
 JS = ROOT / "tests" / "js"

@@ -1,6 +1,6 @@
 import pytest
 
-from kimono_pipeline.manifest import ManifestError, load_config, load_manifest
+from kimono_pipeline.config import ManifestError, load_config, load_manifest
 from tests.conftest import ROOT
 
 GOOD = (ROOT / "raw_scans" / "manifest.tsv").read_text()

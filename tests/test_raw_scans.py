@@ -7,7 +7,7 @@ import pytest
 import trimesh
 import yaml
 
-from kimono_pipeline.manifest import load_manifest
+from kimono_pipeline.config import load_manifest
 from tests.conftest import RAW
 
 ROWS = load_manifest(RAW / "manifest.tsv")
@@ -90,8 +90,8 @@ def test_scan_colours_are_the_bolt_print_where_the_cloth_is():
     Poisson reconstruction's own colours lay on every scan before the scanner
     took them from its range samples (matching then: 0.68 of the garment's
     vertices on M_long_arm, 0.72 shifted back; now 0.91)."""
-    from kimono_pipeline.scanner import ScannerSettings
-    from kimono_pipeline.texture import bolt_color
+    from kimono_pipeline.synthetic.scanner import ScannerSettings
+    from kimono_pipeline.texture.prints import bolt_color
 
     d = RAW / "M_long_arm"
     scan = trimesh.load(d / "scan.ply", process=False)
@@ -150,8 +150,8 @@ def test_shipped_files_are_what_the_generator_makes(tmp_path):
     another CPU, and the scan, a Poisson reconstruction of noisy samples, as a surface."""
     import open3d as o3d
 
-    from kimono_pipeline.garment import build_kimono, make_spec
-    from kimono_pipeline.synth import BASE, TEMPLATE_EDGE, base_dims, run_synth, write_template
+    from kimono_pipeline.synthetic.garment import build_kimono, make_spec
+    from kimono_pipeline.synthetic.synth import BASE, TEMPLATE_EDGE, base_dims, run_synth, write_template
 
     d = base_dims()
     k = build_kimono(d, spec=make_spec(d, edge=TEMPLATE_EDGE))

@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 import trimesh
 
-from kimono_pipeline.clean import run as clean
+from kimono_pipeline.config import ManifestError
 from kimono_pipeline.io import write_ply, write_text
-from kimono_pipeline.manifest import ManifestError
-from kimono_pipeline.register import RegistrationError, run
+from kimono_pipeline.scan.clean import run as clean
+from kimono_pipeline.scan.register import RegistrationError, run
 from tests.conftest import RAW
 
 TEMPLATE = RAW / "template"

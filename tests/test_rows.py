@@ -1,4 +1,4 @@
-"""Key rows (kimono_pipeline.rows): analytic strips and the generator's truth."""
+"""Key rows (kimono_pipeline.mesh.rows): analytic strips and the generator's truth."""
 
 import json
 from pathlib import Path
@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from kimono_pipeline.config import load_manifest
 from kimono_pipeline.io import load_template
-from kimono_pipeline.manifest import load_manifest
-from kimono_pipeline.rows import (
+from kimono_pipeline.mesh.rows import (
     RowsError,
     depth_derivative,
     key_row_depths,
@@ -18,7 +18,7 @@ from kimono_pipeline.rows import (
     template_rows,
     to_template_rows,
 )
-from kimono_pipeline.sizing import body_dimensions
+from kimono_pipeline.tailoring.sizing import body_dimensions
 
 RAW = Path(__file__).resolve().parents[1] / "raw_scans"
 

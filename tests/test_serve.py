@@ -15,8 +15,8 @@ import numpy as np
 import pygltflib
 import pytest
 
-from kimono_pipeline.gltf import glb_bytes
-from kimono_pipeline.sizing import tailoring_dimensions
+from kimono_pipeline.mesh.gltf import glb_bytes
+from kimono_pipeline.tailoring.sizing import tailoring_dimensions
 from tests.conftest import CFG, ROOT
 
 BODY = {"height": 158.0, "bust": 83.0, "waist": 64.0, "hip": 91.0}
@@ -42,7 +42,7 @@ def served(truth_library, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def app(served):
-    from kimono_pipeline.serve import TryOn, create_app
+    from kimono_pipeline.serve.app import TryOn, create_app
 
     d, cfg = served
     tryon = TryOn(d / "library.npz", cfg)

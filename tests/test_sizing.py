@@ -4,15 +4,15 @@ import sys
 
 import pytest
 
-from kimono_pipeline.constants import BU, SUN
-from kimono_pipeline.sizing import DIMENSION_NAMES, SizingError, tailoring_dimensions
+from kimono_pipeline.tailoring.constants import BU, SUN
+from kimono_pipeline.tailoring.sizing import DIMENSION_NAMES, SizingError, tailoring_dimensions
 
 STD = dict(height=158, bust=83, waist=64, hip=91, yuki=65)
 
 
 def test_standard_body_follows_the_default_formulas():
     d = tailoring_dimensions(**STD)
-    # kimono_tailoring.md 2.6, evaluated by hand for the 9AR body
+    # docs/tailoring.md 2.6, evaluated by hand for the 9AR body
     assert d["mitake"] == pytest.approx(158.0)
     assert d["kitake"] == pytest.approx(0.83 * 158)
     assert d["ohashori"] == pytest.approx(158 - 0.83 * 158)
@@ -28,7 +28,7 @@ def test_standard_body_follows_the_default_formulas():
 
 
 def test_standard_body_lies_in_the_published_ranges():
-    # kimono_tailoring.md section 1, "Range across sources" (cm)
+    # docs/tailoring.md 1, "Range across sources" (cm)
     ranges = {
         "kitake": (126, 138),
         "yuki": (62, 70),

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from kimono_pipeline import texture as tx
-from kimono_pipeline.measure import grain_report, grain_stretch
+from kimono_pipeline.errors import TextureError
+from kimono_pipeline.mesh.measure import grain_report, grain_stretch
 
 
 def _color(u, v, pattern):
@@ -58,7 +59,7 @@ def test_check_squares_are_their_size_in_the_image():
 
 def test_png_is_valid_and_carries_the_scale():
     im = tx.bolt_image("seigaiha", width_cm=6.0, length_cm=3.0, px_per_cm=20)
-    data = tx.png_bytes(im, px_per_cm=20)
+    data = png_bytes(im, px_per_cm=20)
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     pos, chunks = 8, {}
     while pos < len(data):
@@ -106,7 +107,7 @@ def test_grain_stretch_of_known_maps():
 
 # ------------------------------------------------------------------ UV correction
 from kimono_pipeline import fit as fm  # noqa: E402
-from kimono_pipeline.io import load_template  # noqa: E402
+from kimono_pipeline.io import load_template, png_bytes  # noqa: E402
 from tests.conftest import CFG, FRESH, ROOT  # noqa: E402
 
 
@@ -137,8 +138,8 @@ def test_true_shape_of_a_tall_scan_gets_its_true_uv(corrector):
     tall_slim (166 cm): measured 0.52 / 0.90 cm; holding one vertex of the bodice's
     anchor line (at the neck slit, which moves with erikata_aki) instead of the
     selvedge seam left the bodice 0.6 cm off across the bolt: 0.69 / 1.21 cm."""
-    from kimono_pipeline.manifest import load_manifest
-    from kimono_pipeline.sizing import tailoring_dimensions
+    from kimono_pipeline.config import load_manifest
+    from kimono_pipeline.tailoring.sizing import tailoring_dimensions
 
     (row,) = [r for r in load_manifest(ROOT / "raw_scans/manifest.tsv") if r["id"] == "tall_slim"]
     truth = ROOT / "raw_scans/tall_slim/truth"
@@ -213,15 +214,15 @@ def test_correct_texture_writes_every_output_or_nothing(tmp_path, truth_library)
     w, h = tx.TILE_CM["seigaiha"]
     np.testing.assert_allclose(tex.min(0) * [w, -h], [uv[..., 0].min(), uv[..., 1].max()], atol=1e-4)
     np.testing.assert_allclose(tex.max(0) * [w, -h], [uv[..., 0].max(), uv[..., 1].min()], atol=1e-4)
-    with pytest.raises(tx.TextureError, match="texture.method: expected one of"):
+    with pytest.raises(TextureError, match="texture.method: expected one of"):
         tx.run(*args, tmp_path / "bad", texture={**settings, "method": "magic"})
     assert not (tmp_path / "bad").exists()
     # relaxed toward cloth: the relaxed mesh and its UV are what is written, every line held
-    from kimono_pipeline.manifest import load_ply
-    from kimono_pipeline.measure import dimensions
+    from kimono_pipeline.io import load_ply
+    from kimono_pipeline.mesh.measure import dimensions
 
     relaxed = {**settings, "cloth": CFG["texture"]["cloth"]}
-    with pytest.raises(tx.TextureError, match="texture.cloth.enabled: .* pass the config's parts and fit"):
+    with pytest.raises(TextureError, match="texture.cloth.enabled: .* pass the config's parts and fit"):
         tx.run(*args, tmp_path / "bad", texture=relaxed)
     assert not (tmp_path / "bad").exists()
     fig = tx.run(*args, tmp_path / "cloth", texture=relaxed, parts=CFG["parts"], fit=CFG["fit"])
@@ -239,7 +240,7 @@ def test_correct_texture_writes_every_output_or_nothing(tmp_path, truth_library)
 
 
 def test_render_shows_the_check_at_its_size():
-    from kimono_pipeline.render import render
+    from kimono_pipeline.texture.render import render
 
     # a 40 x 32 cm sheet facing the camera (+Z), its UV its own x, y in cm
     UV, F = _sheet(n=41)

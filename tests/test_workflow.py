@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from kimono_pipeline.manifest import load_ply
+from kimono_pipeline.io import load_ply
 from tests.conftest import ROOT
 
 pytestmark = pytest.mark.workflow
@@ -126,10 +126,10 @@ def test_library_holds_every_scan_as_offsets_from_the_base(work):
     shift = z["frame_shift"]
     assert shift.shape == (len(ids), 3) and np.all(shift[:, 2] == 0) and np.abs(shift).max() < 1.0
     assert np.array_equal(F, z["F"]) and np.allclose(base + shift[0], z["base_V"], atol=1e-9)
-    # ... after it is moved to the template's rows by its body's key rows (kimono_pipeline.rows)
+    # ... after it is moved to the template's rows by its body's key rows (kimono_pipeline.mesh.rows)
     from kimono_pipeline.io import load_template
-    from kimono_pipeline.rows import depth_derivative, skirt_faces, template_rows, to_template_rows
-    from kimono_pipeline.sizing import body_dimensions, sizing_options
+    from kimono_pipeline.mesh.rows import depth_derivative, skirt_faces, template_rows, to_template_rows
+    from kimono_pipeline.tailoring.sizing import body_dimensions, sizing_options
 
     t = load_template(work / "raw_scans/template")
     skirt = skirt_faces(t["V"], F)

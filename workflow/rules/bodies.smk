@@ -1,6 +1,6 @@
 rule size_body:
     input:
-        code=PACKAGE,
+        code=package_sources("size_body"),
     output:
         "results/size_body/{body}.json",
     log:
@@ -17,7 +17,7 @@ rule size_body:
 rule fit_body:
     input:
         library="results/library/library.npz",
-        code=PACKAGE,
+        code=package_sources("fit_body"),
     output:
         ply="results/fit_body/{body}/kimono.ply",
         glb="results/fit_body/{body}/kimono.glb",
@@ -46,7 +46,7 @@ rule correct_texture:
         ply="results/fit_body/{body}/kimono.ply",
         library="results/library/library.npz",
         template=f"{config['template']}/template.npz",
-        code=PACKAGE,
+        code=package_sources("correct_texture"),
     output:
         obj="results/correct_texture/{body}/kimono.obj",
         mtl="results/correct_texture/{body}/kimono.mtl",
@@ -82,7 +82,7 @@ rule render_texture:
         corrected="results/correct_texture/{body}/kimono.ply",
         uv="results/correct_texture/{body}/uv_corners.npy",
         library="results/library/library.npz",
-        code=PACKAGE,
+        code=package_sources("render_texture"),
     output:
         report(
             directory("results/render_texture/{body}"),

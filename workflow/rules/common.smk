@@ -1,13 +1,14 @@
 # Sheet loading, validation and input functions. The package does the checks so
 # the workflow and the CLI give the same messages (file, row, field).
+import ast
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(workflow.basedir)))
 
-from kimono_pipeline.manifest import NUMERIC as BODY_FIELDS, validate_config, load_manifest  # noqa: E402
+from kimono_pipeline.config import NUMERIC as BODY_FIELDS, validate_config, load_manifest  # noqa: E402
 from kimono_pipeline.report import figure_jsons  # noqa: E402
-from kimono_pipeline.sizing import sizing_options  # noqa: E402
+from kimono_pipeline.tailoring.sizing import sizing_options  # noqa: E402
 
 validate_config(config, "config.yaml")
 SCANS = load_manifest(config["manifest"])
@@ -19,14 +20,54 @@ if config["base_scan"] not in SCAN_IDS:
     )
 BODY_NAMES = [b["name"] for b in config["bodies"]]
 RAW = str(Path(config["manifest"]).parent)
-# the package's own sources are inputs, so code changes rerun what they affect
 # figures the benchmark scripts measured against ground truth (benchmarks/save_figures.py);
 # committed files, so the report never runs minutes of benchmarks nor reads truth itself.
 # A fixed list; one not measured yet (a first run_all) is left out of the report.
 FIGURE_JSONS = [
     f"benchmarks/figures/{p.name}" for p in figure_jsons(Path(workflow.basedir, "benchmarks/figures"))
 ]
-PACKAGE = sorted(str(p) for p in Path(workflow.basedir, "kimono_pipeline").glob("*.py"))
+
+
+def package_sources(script):
+    """The package's source files that workflow/scripts/<script>.py runs: the modules it
+    imports and theirs, transitively, with each package's __init__.py (run on import,
+    but its own imports are followed only where a script or module imports from that
+    package itself). As a rule's input, a change to the fit reruns the fits, not the scans.
+    """
+    base = Path(workflow.basedir)
+    seen, todo = set(), [base / "workflow/scripts" / f"{script}.py"]
+
+    def module_file(dotted):
+        p = base.joinpath(*dotted.split("."))
+        return p / "__init__.py" if p.is_dir() else p.with_suffix(".py")
+
+    while todo:
+        f = todo.pop()
+        tree = ast.parse(f.read_text(encoding="utf-8"))
+        pkg = ".".join(f.relative_to(base).with_suffix("").parts)
+        pkg = pkg[: -len(".__init__")] if pkg.endswith(".__init__") else pkg.rpartition(".")[0]
+        for node in ast.walk(tree):
+            if not isinstance(node, ast.ImportFrom):
+                continue
+            if node.level:
+                parts = pkg.split(".")
+                mod = ".".join(parts[: len(parts) - node.level + 1] + [node.module or ""]).strip(".")
+            else:
+                mod = node.module or ""
+            if mod.split(".")[0] != "kimono_pipeline":
+                continue
+            targets = [mod] + [f"{mod}.{a.name}" for a in node.names]
+            for t in targets:
+                g = module_file(t)
+                if not g.is_file():
+                    continue
+                parts = t.split(".")
+                for k in range(1, len(parts)):  # the parent packages' __init__.py run too
+                    seen.add(module_file(".".join(parts[:k])))
+                if g not in seen:
+                    seen.add(g)
+                    todo.append(g)
+    return sorted(str(p) for p in seen)
 
 
 report: "../report/workflow.rst"

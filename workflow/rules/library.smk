@@ -1,7 +1,7 @@
 rule build_parts:
     input:
         template=f"{config['template']}/template.npz",
-        code=PACKAGE,
+        code=package_sources("build_parts"),
     output:
         npz="results/build_parts/parts.npz",
         figures="results/build_parts/parts.json",
@@ -20,7 +20,7 @@ rule build_edge_sets:
     input:
         template=f"{config['template']}/template.npz",
         parts="results/build_parts/parts.npz",
-        code=PACKAGE,
+        code=package_sources("build_edge_sets"),
     output:
         npz="results/build_edge_sets/edge_sets.npz",
         figures="results/build_edge_sets/edge_sets.json",
@@ -41,7 +41,7 @@ rule measure_scan:
         figures="results/correspond_scan/{scan}.json",
         edge_sets="results/build_edge_sets/edge_sets.npz",
         template=f"{config['template']}/template.npz",
-        code=PACKAGE,
+        code=package_sources("measure_scan"),
     output:
         "results/measure_scan/{scan}.json",
     log:
@@ -65,7 +65,7 @@ rule build_library:
         parts="results/build_parts/parts.npz",
         edge_sets="results/build_edge_sets/edge_sets.npz",
         template=f"{config['template']}/template.npz",
-        code=PACKAGE,
+        code=package_sources("build_library"),
     output:
         npz="results/library/library.npz",
         glb=report(

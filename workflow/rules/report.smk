@@ -11,7 +11,7 @@ rule build_report:
         metrics=expand("results/correct_texture/{body}/metrics.json", body=BODY_NAMES),
         renders=expand("results/render_texture/{body}", body=BODY_NAMES),
         figures=FIGURE_JSONS,
-        code=PACKAGE,
+        code=package_sources("build_report"),
     output:
         report(
             "results/report/index.html",

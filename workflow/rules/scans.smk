@@ -1,7 +1,7 @@
 rule summarize_scan:
     input:
         unpack(scan_files),
-        code=PACKAGE,
+        code=package_sources("summarize_scan"),
     output:
         "results/summarize_scan/{scan}.json",
     log:
@@ -18,7 +18,7 @@ rule summarize_scans:
     input:
         summaries=expand("results/summarize_scan/{scan}.json", scan=SCAN_IDS),
         manifest=config["manifest"],
-        code=PACKAGE,
+        code=package_sources("summarize_scans"),
     output:
         report(
             "results/summarize_scans/summary.tsv",
@@ -36,7 +36,7 @@ rule summarize_scans:
 rule clean_scan:
     input:
         unpack(scan_files),
-        code=PACKAGE,
+        code=package_sources("clean_scan"),
     output:
         ply="results/clean_scan/{scan}.ply",
         figures="results/clean_scan/{scan}.json",
@@ -56,7 +56,7 @@ rule register_scan:
         meta=lambda wc: f"{RAW}/{wc.scan}/meta.yaml",
         ply="results/clean_scan/{scan}.ply",
         template=f"{config['template']}/template.npz",
-        code=PACKAGE,
+        code=package_sources("register_scan"),
     output:
         ply="results/register_scan/{scan}.ply",
         figures="results/register_scan/{scan}.json",
@@ -76,7 +76,7 @@ rule correspond_scan:
     input:
         ply="results/register_scan/{scan}.ply",
         template=f"{config['template']}/template.npz",
-        code=PACKAGE,
+        code=package_sources("correspond_scan"),
     output:
         ply="results/correspond_scan/{scan}.ply",
         figures="results/correspond_scan/{scan}.json",

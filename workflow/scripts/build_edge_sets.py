@@ -1,6 +1,6 @@
 import logging
 
-from kimono_pipeline.edge_sets import run
+from kimono_pipeline.library.edge_sets import run
 
 logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)
 fig = run(

@@ -1,6 +1,6 @@
 import logging
 
-from kimono_pipeline.library import run
+from kimono_pipeline.library.build import run
 
 logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)
 scans = [dict(r) for r in snakemake.params.scans]

@@ -1,6 +1,6 @@
 import logging
 
-from kimono_pipeline.parts import run
+from kimono_pipeline.library.parts import run
 
 logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)
 fig = run(

@@ -1,6 +1,6 @@
 import logging
 
-from kimono_pipeline.library import run_measure
+from kimono_pipeline.library.build import run_measure
 
 logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)
 fig = run_measure(

@@ -1,6 +1,6 @@
 import logging
 
-from kimono_pipeline.register import run
+from kimono_pipeline.scan.register import run
 
 logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)
 fig = run(

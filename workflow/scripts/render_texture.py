@@ -1,6 +1,6 @@
 import logging
 
-from kimono_pipeline.render import run
+from kimono_pipeline.texture.render import run
 
 logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)
 names = run(

@@ -1,6 +1,6 @@
 import logging
 
-from kimono_pipeline.sizing import run
+from kimono_pipeline.tailoring.sizing import run
 
 logging.basicConfig(filename=snakemake.log[0], level=logging.INFO)
 logging.info(

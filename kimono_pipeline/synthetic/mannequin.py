@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
+from ..errors import GarmentError
+
 SKIN = (0.86, 0.76, 0.66)
 STAND = (0.18, 0.18, 0.2)
 #: cm: the neck stub's base (the centre of its lower cap) below the collar's top
@@ -56,7 +58,7 @@ def neck_axis_z(V: np.ndarray, *, radius: float, y_base: float, z_start: float) 
     for z_axis in z_start + np.arange(0.0, NECK_MAX_FORWARD + NECK_STEP / 2, NECK_STEP):
         if np.sqrt(dy**2 + x**2 + (z - z_axis) ** 2).min(initial=np.inf) >= radius + NECK_GAP:
             return float(z_axis)
-    raise ValueError(
+    raise GarmentError(
         f"neck_axis_z: no place for a neck of radius {radius:.2f} cm within "
         f"{NECK_MAX_FORWARD} cm in front of z = {z_start:.2f} clears the garment"
     )
@@ -72,7 +74,7 @@ def build_mannequin(
     body : dict
         Body measurements (``neck`` optional, cm).
     info : dict
-        :attr:`kimono_pipeline.garment.Kimono.info` of the kimono it wears.
+        :attr:`kimono_pipeline.synthetic.garment.Kimono.info` of the kimono it wears.
     V : (n, 3) float, optional
         The kimono's vertices (cm): the neck, :data:`NECK_FORWARD` in front of
         the side seams, moves farther forward if the collar is in its way

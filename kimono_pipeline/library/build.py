@@ -22,15 +22,18 @@ from pathlib import Path
 
 import numpy as np
 
-from .manifest import NUMERIC
-from .measure import UV_EDGE_SETS, dimensions
+from ..config import NUMERIC
+from ..correspond.openings import template_openings
+from ..errors import LibraryError
+from ..io import load_ply, load_template, round_floats, write_bytes, write_json, write_npz, write_text
+from ..mesh.gltf import glb_bytes
+from ..mesh.measure import UV_EDGE_SETS, dimensions
+from ..mesh.rows import depth_derivative, skirt_faces, template_rows, to_template_rows
+from ..tailoring.sizing import body_dimensions, tailoring_dimensions
+from .edge_sets import load_edge_sets
 
 #: Body measurements stored per shape, in this order (the manifest's columns).
 BODY_FIELDS = NUMERIC
-
-
-class LibraryError(ValueError):
-    """A scan that cannot go into the library, or a library that cannot be built."""
 
 
 def sha256(path) -> str:
@@ -44,7 +47,6 @@ def sha256(path) -> str:
 
 def load_corresponded(ply, template_F: np.ndarray, *, scan: str) -> np.ndarray:
     """(n, 3) float vertices of a corresponded PLY; checks the template's topology."""
-    from .manifest import load_ply  # noqa: PLC0415
 
     _, V, F = load_ply(ply, LibraryError)
     if (
@@ -73,7 +75,6 @@ def check_scan(measured: dict, body: dict, figures: dict, *, accept: dict, scan:
     against the sizing formulas applied to the manifest's body measurements.
     A scan filed under the wrong row, or a fit that slid, fails here.
     """
-    from .sizing import tailoring_dimensions  # noqa: PLC0415
 
     surface = figures["surface_distance_cm"]["mean"]
     if surface > accept["max_surface_distance"]:
@@ -100,8 +101,6 @@ def run_measure(
     scan: str, row: dict, corresponded_ply, correspond_json, template_dir, edge_sets_npz, out_json, *, accept
 ):
     """Stage ``measure_scan``: one corresponded scan -> its dimensions JSON (cm)."""
-    from .edge_sets import load_edge_sets  # noqa: PLC0415
-    from .io import load_template, round_floats, write_json  # noqa: PLC0415
 
     t = load_template(template_dir)
     V = load_corresponded(corresponded_ply, t["F"], scan=scan)
@@ -127,7 +126,6 @@ def garment_frame_anchors(template: dict) -> tuple[np.ndarray, np.ndarray]:
     """The template vertices that fix the garment's own frame: the hem loop
     ((h,) int) and the back seam ((s,) int, the vertices the two body pieces
     share)."""
-    from .correspond import template_openings  # noqa: PLC0415
 
     V, F, fp = template["V"], np.asarray(template["F"]), np.asarray(template["face_part"])
     names = [str(p) for p in template["part_names"]]
@@ -178,11 +176,11 @@ def build_library(
     parts : dict
         ``face_part`` (m,) int, ``part_names``, ``seams`` {(a, b): (k,) int}.
     edge_sets : dict
-        :func:`kimono_pipeline.edge_sets.load_edge_sets`.
+        :func:`kimono_pipeline.library.edge_sets.load_edge_sets`.
     dims : dict, optional
         Scan name (``"base"`` for the base) -> the tailoring dimensions (cm)
         of the body it was tailored for. Each shape is first moved to the
-        template's rows (:func:`kimono_pipeline.rows.to_template_rows`): its
+        template's rows (:func:`kimono_pipeline.mesh.rows.to_template_rows`): its
         correspondence put the rows of the upper body and the sleeves where
         its own key rows are, and shapes of sizes whose key rows differ (袖付
         and 衽下がり step at 150 cm, 繰越 at a bust of 90) then blend row by row.
@@ -193,8 +191,6 @@ def build_library(
     """
     shift = np.zeros(1 + len(targets))
     if dims is not None:
-        from .rows import depth_derivative, skirt_faces, template_rows, to_template_rows  # noqa: PLC0415
-
         F, uv = template["F"], template["uv_corners"]
         skirt = skirt_faces(template["V"], F)
         rows = template_rows(F, uv, template["face_part"], template["part_names"], template["dims"], skirt)
@@ -286,16 +282,13 @@ def run(
     out_dir : path
         Gets library.npz, library.glb, dimensions.csv and library.json.
     sizing : dict, optional
-        :func:`kimono_pipeline.sizing.sizing_options`: with it, every scan is
+        :func:`kimono_pipeline.tailoring.sizing.sizing_options`: with it, every scan is
         moved to the template's rows by its body's key rows
         (:func:`build_library` ``dims``).
 
     Everything is built in memory first and written file by file atomically, so
     a failure leaves no new file half-written.
     """
-    from .edge_sets import load_edge_sets  # noqa: PLC0415
-    from .gltf import glb_bytes  # noqa: PLC0415
-    from .io import load_template, round_floats, write_bytes, write_json, write_npz, write_text  # noqa: PLC0415
 
     out = Path(out_dir)
     t = load_template(template_dir)
@@ -316,8 +309,6 @@ def run(
     rows = {r["id"]: r for r in scans}
     dims = None
     if sizing is not None:
-        from .sizing import body_dimensions  # noqa: PLC0415
-
         dims = {sid: body_dimensions(rows[sid], **sizing) for sid in ids}
         dims["base"] = dims[base_scan]
     arrays = build_library(base, targets, t, parts, sets, dims=dims)

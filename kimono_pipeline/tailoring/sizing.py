@@ -1,6 +1,6 @@
 """Body measurements -> tailoring dimensions (仕立て寸法), all in cm.
 
-The default formula set is the one of kimono_tailoring.md section 2.6
+The default formula set is the one of docs/tailoring.md 2.6
 ("standard dimensions + body deltas"); every formula names its source. The
 alternatives of sections 2.1-2.5 can be picked per dimension with
 ``formulas={"kitake": "height_minus_26", ...}`` (``config.yaml: sizing.formulas``).
@@ -15,8 +15,10 @@ Examples
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass, fields
 
+from ..errors import SizingError
+from ..io import write_json
 from .constants import BOLT_WIDTH, BU, SA_SENUI, SA_SODEGUCHI, SA_SODETSUKE, SUN
 
 #: Names of the tailoring dimensions, in the order they are reported.
@@ -76,10 +78,6 @@ FORMULAS = {
 }
 
 
-class SizingError(ValueError):
-    """A body that the formulas or the bolt cannot serve; the message names why."""
-
-
 @dataclass(frozen=True)
 class Body:
     """Body measurements of the wearer, cm. ``yuki`` and ``neck`` are optional."""
@@ -92,7 +90,23 @@ class Body:
     neck: float | None = None
 
     def as_dict(self) -> dict:
+        """The measurements given, ``{name: cm}`` (``yuki`` and ``neck`` left out when None)."""
         return {k: v for k, v in self.__dict__.items() if v is not None}
+
+    @classmethod
+    def from_mapping(cls, body) -> Body:
+        """The body of a mapping such as a config body or a manifest row: its
+        :data:`MEASUREMENTS` as floats; other keys (``name``, ``id``) and None are left out."""
+        return cls(**{k: float(body[k]) for k in MEASUREMENTS if body.get(k) is not None})
+
+
+#: The measurements of a :class:`Body`, in order (cm).
+MEASUREMENTS = tuple(f.name for f in fields(Body))
+#: Those every body needs (the rest have sizing defaults).
+REQUIRED = tuple(f.name for f in fields(Body) if f.default is MISSING)
+#: Those the scan manifest gives for the body each scanned kimono was tailored for
+#: (the neck girth is left to the sizing's default there).
+SCANNED = tuple(m for m in MEASUREMENTS if m != "neck")
 
 
 def _check_body(body: Body) -> None:
@@ -300,19 +314,14 @@ def sizing_options(config_sizing: dict) -> dict:
 
 
 #: The body measurements (cm) :func:`tailoring_dimensions` takes.
-MEASUREMENTS = ("height", "bust", "waist", "hip", "yuki", "neck")
-
-
 def body_dimensions(body: dict, *, bolt_width: float = BOLT_WIDTH, formulas: dict | None = None) -> dict:
     """:func:`tailoring_dimensions` of a body mapping (other keys such as
     ``name`` and measurements given as None are left out)."""
-    measures = {k: float(body[k]) for k in MEASUREMENTS if body.get(k) is not None}
-    return tailoring_dimensions(**measures, formulas=formulas, bolt_width=bolt_width)
+    return tailoring_dimensions(**Body.from_mapping(body).as_dict(), formulas=formulas, bolt_width=bolt_width)
 
 
 def run(body: dict, out_json, *, bolt_width: float = BOLT_WIDTH, formulas: dict | None = None):
     """Stage ``size_body``: a config body -> its tailoring dimensions JSON (cm)."""
-    from .io import write_json  # noqa: PLC0415
 
     measures = {k: body[k] for k in MEASUREMENTS if body.get(k) is not None}
     try:

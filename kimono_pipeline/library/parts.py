@@ -1,6 +1,6 @@
 """Parts of the template: the regions that one group of body measurements drives.
 
-The method (method.md, step 2) fits blend weights per part because each body
+The method (docs/published_method.md, step 2) fits blend weights per part because each body
 measurement moves some regions of a kimono and not others: height the lengths,
 hip the skirt's widths, bust the upper body, arm length the sleeves. A part is
 a set of garment pieces (the eight bolt pieces, :data:`bolt.PART_NAMES`),
@@ -16,13 +16,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .measure import vertex_components
+from ..errors import PartsError
+from ..io import load_template, write_json, write_npz
+from ..mesh.topology import vertex_components
 
 LAYERS = ("any", "upper", "skirt")
-
-
-class PartsError(ValueError):
-    """A parts definition that does not fit the template (names the key)."""
 
 
 def face_layers(V: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -111,7 +109,6 @@ def seam_vertices(F: np.ndarray, face_part: np.ndarray, n: int) -> dict:
 
 def run(template_dir, out_npz, out_json, *, parts: dict) -> dict:
     """Stage ``build_parts``: template -> parts.npz (face labels, seams) + figures JSON."""
-    from .io import load_template, write_json, write_npz  # noqa: PLC0415
 
     t = load_template(template_dir)
     face_part, names, seams = build_parts(t["V"], t["F"], t["face_part"], t["part_names"], parts)

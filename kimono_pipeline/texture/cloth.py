@@ -16,7 +16,7 @@ as-rigid-as-possible steps (Liu et al. 2008 local/global, in both directions):
    smoothest correction);
 2. the bolt triangles toward isometries of the 3D faces, each chart held on its
    anchor line of the body's cutting layout and the ohashori jump held across
-   the fold, as :class:`kimono_pipeline.texture.UVCorrector` holds them (the
+   the fold, as :class:`kimono_pipeline.texture.uv.UVCorrector` holds them (the
    charts it pins, the collar's, only loosely: ``pinned_weight``; their cloth
    is pulled to the fit with ``pinned_pull``).
 
@@ -42,6 +42,9 @@ from collections.abc import Callable
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
+
+from ..errors import TextureError
+from .uv import W_ANCHOR, W_FOLD
 
 #: Gradient of the linear hat functions in a triangle's edge basis: J = P^T B E^-1.
 _HAT = np.array([[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
@@ -129,7 +132,7 @@ class ClothRelaxer:
 
     Parameters
     ----------
-    corrector : kimono_pipeline.texture.UVCorrector
+    corrector : kimono_pipeline.texture.uv.UVCorrector
         Its split vertices (one per vertex and chart), anchors and fold links
         hold the bolt UV as the UV correction holds them.
     V_base : (n, 3) float
@@ -159,13 +162,15 @@ class ClothRelaxer:
         pinned_weight: float,
     ):
         if not pull > 0:
-            raise ValueError(f"pull: expected a weight > 0, got {pull!r}")
+            raise TextureError(f"texture.cloth.pull: expected a weight > 0, got {pull!r}")
         if not pinned_pull >= 0:
-            raise ValueError(f"pinned_pull: expected a weight >= 0, got {pinned_pull!r}")
+            raise TextureError(f"texture.cloth.pinned_pull: expected a weight >= 0, got {pinned_pull!r}")
         if not pinned_weight >= 0:
-            raise ValueError(f"pinned_weight: expected a weight >= 0, got {pinned_weight!r}")
+            raise TextureError(f"texture.cloth.pinned_weight: expected a weight >= 0, got {pinned_weight!r}")
         if rounds < 1 or iterations < 1:
-            raise ValueError(f"rounds, iterations: expected >= 1, got {rounds!r}, {iterations!r}")
+            raise TextureError(
+                f"texture.cloth.rounds, iterations: expected >= 1, got {rounds!r}, {iterations!r}"
+            )
         self.corrector = c = corrector
         self.pull, self.rounds, self.iterations = float(pull), int(rounds), int(iterations)
         self.pinned_pull, self.pinned_weight = float(pinned_pull), float(pinned_weight)
@@ -192,7 +197,6 @@ class ClothRelaxer:
         self._wu = np.tile(area, 2)
         self._gradu_T = self.gradu.T.tocsr()
         Ku = (self._gradu_T @ sp.diags(self._wu) @ self.gradu).tocsr()
-        from .texture import W_ANCHOR, W_FOLD  # noqa: PLC0415
 
         p, q = c.fold[:, 0], c.fold[:, 1]
         fold = sp.coo_matrix(

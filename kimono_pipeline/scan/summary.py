@@ -8,15 +8,15 @@ Lengths are reported in cm, converted from the unit in meta.yaml.
 from __future__ import annotations
 
 import hashlib
+import json
 from pathlib import Path
 
 import numpy as np
 import trimesh
 
-from .io import write_json
-from .manifest import load_scan
-
-UNIT_TO_CM = {"mm": 0.1, "cm": 1.0, "m": 100.0}
+from ..config import load_manifest
+from ..io import write_json, write_text
+from .files import UNIT_TO_CM, detect_unit, load_scan
 
 
 def summarize_scan(V: np.ndarray, F: np.ndarray, unit: str) -> dict:
@@ -46,7 +46,6 @@ def run(scan_dir, out_json) -> dict:
     scan_dir = Path(scan_dir)
     V, F, _, meta = load_scan(scan_dir)
     ply = scan_dir / "scan.ply"
-    from .register import detect_unit  # noqa: PLC0415
 
     unit = meta.get("units") or detect_unit(V)  # as registration reads it
     summary = {"id": meta.get("id", scan_dir.name), "unit_in": unit, **summarize_scan(V, F, unit)}
@@ -57,10 +56,6 @@ def run(scan_dir, out_json) -> dict:
 
 def run_table(summary_jsons, manifest, out_tsv) -> int:
     """Stage ``summarize_scans``: one TSV row per scan, in manifest order."""
-    import json  # noqa: PLC0415
-
-    from .io import write_text  # noqa: PLC0415
-    from .manifest import load_manifest  # noqa: PLC0415
 
     rows = {r["id"]: r for r in load_manifest(manifest)}
     cols = [

@@ -1,6 +1,6 @@
 """The virtual tailor: the visible outer surface of a women's kimono as worn.
 
-Frame (design.md): +Y up, origin on the floor below the mannequin's axis, +Z
+Frame (docs/design.md): +Y up, origin on the floor below the mannequin's axis, +Z
 toward the wearer's front, +X the wearer's left; centimetres. Worn left over
 right: the wearer's left front (上前 uwamae) covers the right (下前 shitamae).
 
@@ -24,7 +24,7 @@ the same height differ by the length the fold takes up (身丈 - 着丈).
 The shoulder flaps (between the 身八つ口 bottom and the fold) cannot be exactly
 isometric to straight bolt rows: they are first interpolated between the fold,
 the torso and the armhole edges, then relaxed by ARAP toward the faces' bolt
-UV (:mod:`kimono_pipeline.arap`) with the fold, the torso row, the armhole and
+UV (:mod:`kimono_pipeline.mesh.arap`) with the fold, the torso row, the armhole and
 身八つ口 edges, the centre back and the collar seam kept. Where the centre back
 cannot reach the torso within the flap's length, the back neckline is pulled
 down at the nape (衣紋), as a kimono is worn.
@@ -41,8 +41,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .bolt import PART_ID, Layout, cutting_layout
-from .constants import SA_HALF_STRIP, SA_HEM, SA_SENUI, SA_SLEEVE_BOTTOM, SA_SODETSUKE
+from ..errors import GarmentError
+from ..mesh.arap import arap
+from ..tailoring.bolt import PART_ID, Layout, cutting_layout
+from ..tailoring.constants import SA_HALF_STRIP, SA_HEM, SA_SENUI, SA_SLEEVE_BOTTOM, SA_SODETSUKE
 
 #: Target edge length of the template, cm.
 DEFAULT_EDGE = 1.5
@@ -52,10 +54,6 @@ HEM_HEIGHT = 1.5
 _FINE = 1201
 
 HOLE = -1
-
-
-class GarmentError(ValueError):
-    """A body whose garment cannot be built with the given spec."""
 
 
 @dataclass(frozen=True)
@@ -86,7 +84,7 @@ class Kimono:
     uv : (m, 3, 2) float
         Bolt UV of every face corner, cm.
     face_part : (m,) int
-        Part label per face (index into :data:`kimono_pipeline.bolt.PART_NAMES`).
+        Part label per face (index into :data:`kimono_pipeline.tailoring.bolt.PART_NAMES`).
     vertex_param : (n, 3) float
         (grid id, row fraction, column fraction): the normalised part coordinates.
     edge_sets : dict
@@ -629,7 +627,7 @@ def build_kimono(dims: dict, *, spec: dict | None = None, pose: Pose | None = No
     Parameters
     ----------
     dims : dict
-        From :func:`kimono_pipeline.sizing.tailoring_dimensions`.
+        From :func:`kimono_pipeline.tailoring.sizing.tailoring_dimensions`.
     spec : dict, optional
         Grid counts from :func:`make_spec` (and ``_weld`` from the template);
         pass the template's spec so the result has the template's topology.
@@ -944,7 +942,6 @@ def _relax_roof(V, F, uv, mb, weld, spec, row_of):
     """Relax the shoulder flaps (above the 身八つ口 bottom) toward isometry with the
     cloth (ARAP against the faces' bolt UV). Kept: the fold, the torso row, the
     armhole and 身八つ口 edges and the centre back (着丈 stays exact)."""
-    from .arap import arap  # noqa: PLC0415
 
     free = np.zeros(len(V), bool)
     for name in ("upper_back", "upper_front"):

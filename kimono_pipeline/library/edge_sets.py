@@ -2,7 +2,7 @@
 tailor's measuring line, split by the part that carries it.
 
 A dimension on a mesh is the sum of the lengths of a fixed set of its edges
-(method.md, step 2). The lines come from the template's own definitions: the
+(docs/published_method.md, step 2). The lines come from the template's own definitions: the
 template's ``edges_<dimension>`` arrays, which the tailor (or a CAD template)
 draws along the piece's rows and columns, from seam to seam. They are checked
 here, not trusted: every edge must be an edge of the template, every set a
@@ -14,12 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .constants import EDGE_SET_TEMPLATE_RTOL
-from .measure import EDGE_SET_SCALE, UV_EDGE_SETS, dimensions
-
-
-class EdgeSetError(ValueError):
-    """An edge set that is not a measuring line of the template (names it)."""
+from ..errors import EdgeSetError
+from ..io import load_template, round_floats, write_json, write_npz
+from ..mesh.measure import EDGE_SET_SCALE, UV_EDGE_SETS, dimensions
+from ..tailoring.constants import EDGE_SET_TEMPLATE_RTOL
 
 
 def mesh_edges(F: np.ndarray) -> np.ndarray:
@@ -85,7 +83,7 @@ def build_edge_sets(V, F, definitions: dict, face_part, part_names, carried: dic
     definitions : dict
         Dimension -> (k, 2) int template edges along its measuring line.
     face_part : (m,) int
-        Part of every face (:func:`kimono_pipeline.parts.build_parts`).
+        Part of every face (:func:`kimono_pipeline.library.parts.build_parts`).
     part_names : sequence of str
     carried : dict
         Part name -> the dimensions it carries (config.yaml ``parts.<name>.dimensions``).
@@ -173,7 +171,6 @@ def load_edge_sets(path) -> dict:
 
 def run(template_dir, parts_npz, out_npz, out_json, *, parts: dict) -> dict:
     """Stage ``build_edge_sets``: template + parts -> edge_sets.npz + figures JSON."""
-    from .io import load_template, round_floats, write_json, write_npz  # noqa: PLC0415
 
     t = load_template(template_dir)
     with np.load(parts_npz) as z:

@@ -1,6 +1,6 @@
 """Register a scan into the template frame and unit (a similarity; scale = unit only).
 
-Uses only what a real scan offers (design.md "Frames and comparisons"): the
+Uses only what a real scan offers (docs/design.md, "Frames and comparisons"): the
 upright axis (the scanner tilts by a few degrees at most), the hem (worn just
 above the floor, so at the same height for every size), and the garment's
 shape. It expects a cleaned scan (``clean_scan``: no stand below the hem). Yaw is unknown:
@@ -16,17 +16,13 @@ centimetres.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-UNIT_TO_CM = {"mm": 0.1, "cm": 1.0, "m": 100.0}
-#: A worn kimono with its mannequin spans about 1.2-2.2 m: bounding-box diagonal
-#: ranges used to tell the unit when meta.yaml does not say it.
-DIAGONAL_CM = (120.0, 400.0)
-
-
-class RegistrationError(ValueError):
-    """An implausible registration; the message says which figure failed."""
+from ..errors import RegistrationError
+from ..io import load_template, round_floats, write_json, write_ply
+from .files import UNIT_TO_CM, detect_unit, load_scan
 
 
 @dataclass(frozen=True)
@@ -38,18 +34,6 @@ class RegisterSettings:
     tukey_k: float = 1.0  # cm
     min_fitness: float = 0.6
     max_rmse: float = 1.2  # cm
-
-
-def detect_unit(V: np.ndarray) -> str:
-    """Unit of a scan from its size: the one that makes its diagonal plausible."""
-    diag = float(np.linalg.norm(V.max(0) - V.min(0)))
-    for unit, f in UNIT_TO_CM.items():
-        if DIAGONAL_CM[0] <= diag * f <= DIAGONAL_CM[1]:
-            return unit
-    raise RegistrationError(
-        f"scan diagonal {diag:g} (file units) is no garment in mm, cm or m "
-        f"(expected {DIAGONAL_CM[0]:g}-{DIAGONAL_CM[1]:g} cm)"
-    )
 
 
 def _yaw(a: float) -> np.ndarray:
@@ -154,10 +138,6 @@ def run(scan_dir, template_dir, out_ply, out_json, *, ply=None, **settings) -> d
 
     ``ply`` replaces ``scan_dir/scan.ply`` (the workflow passes the cleaned scan;
     the unit still comes from ``scan_dir/meta.yaml``)."""
-    from pathlib import Path  # noqa: PLC0415
-
-    from .io import load_template, round_floats, write_json, write_ply  # noqa: PLC0415
-    from .manifest import load_scan  # noqa: PLC0415
 
     V, F, colors, meta = load_scan(scan_dir, ply)
     t = load_template(template_dir)

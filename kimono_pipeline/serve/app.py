@@ -9,8 +9,9 @@ A Flask app on loopback serves
   by its repeat) whose ``asset.extras`` hold the published table;
 - ``/library``: the library's glb with one slider per named morph target;
 - ``/api/limits``, ``/api/bolt/<pattern>.png`` (one repeat of a print, 40 px/cm),
-  ``/api/library.glb``; the page's scripts and three.js (the npm package, pinned
-  in ``web/package-lock.json``, served from ``web/node_modules``: no internet).
+  ``/api/library.glb``; the page's scripts and three.js (the files the pages use,
+  shipped in ``web/vendor/three`` at the version ``web/package.json`` pins: no
+  internet and no npm step at run time).
 
 Bad requests get a 4xx JSON ``{"error": ..., "field": ...}`` naming the field. The
 server reads the library once and keeps the fitter and the UV solver factorised;
@@ -27,22 +28,24 @@ import time
 from collections import OrderedDict
 from pathlib import Path
 
+from ..errors import RequestError
+from ..fit import FitError, Fitter, fit_body, fit_table, settings_from_config
+from ..io import load_library, load_template, png_bytes
+from ..mesh.gltf import glb_bytes
+from ..tailoring.bolt import LayoutError
+from ..tailoring.sizing import BODY_LIMITS, MEASUREMENTS, SizingError
+from ..tailoring.sizing import REQUIRED as REQUIRED_MEASUREMENTS
+from ..texture.prints import PATTERNS, TILE_CM, bolt_image
+from ..texture.uv import corrector_for
+
 WEB = Path(__file__).with_name("web")
 #: a body's JSON is a few hundred bytes; anything much larger is refused (413)
 MAX_REQUEST_BYTES = 4096
 #: fitted kimono kept in memory (LRU), by body and nothing else
 CACHE_SIZE = 64
-BODY_KEYS = ("height", "bust", "waist", "hip", "yuki", "neck")
-REQUIRED = ("height", "bust", "waist", "hip")
+BODY_KEYS = MEASUREMENTS
+REQUIRED = REQUIRED_MEASUREMENTS
 BOLT_PX_PER_CM = 40
-
-
-class RequestError(ValueError):
-    """A bad request: ``field`` names the part at fault; answered with ``status``."""
-
-    def __init__(self, message: str, field: str | None = None, status: int = 400):
-        super().__init__(message)
-        self.field, self.status = field, status
 
 
 class TryOn:
@@ -56,10 +59,6 @@ class TryOn:
     """
 
     def __init__(self, library_npz, config: dict):
-        from .fit import Fitter, load_library, settings_from_config  # noqa: PLC0415
-        from .io import load_template  # noqa: PLC0415
-        from .sizing import BODY_LIMITS  # noqa: PLC0415
-        from .texture import PATTERNS, TILE_CM, bolt_image, corrector_for, png_bytes  # noqa: PLC0415
 
         self.library_npz = Path(library_npz).resolve()
         lib = self.lib = load_library(library_npz)
@@ -145,10 +144,6 @@ class TryOn:
 
     def tryon(self, body: dict) -> tuple[bytes, dict]:
         """glb bytes and the published table for a parsed body; cached by body."""
-        from .bolt import LayoutError  # noqa: PLC0415
-        from .fit import FitError, fit_body, fit_table  # noqa: PLC0415
-        from .gltf import glb_bytes  # noqa: PLC0415
-        from .sizing import SizingError  # noqa: PLC0415
 
         key = tuple(sorted(body.items()))
         with self._lock:
@@ -202,14 +197,15 @@ class TryOn:
 
 
 def find_three(explicit=None) -> Path:
-    """The three.js npm package directory (``web/node_modules/three``)."""
-    candidates = [Path(explicit)] if explicit else [WEB / "node_modules/three"]
+    """The three.js directory the pages load from: ``explicit`` (a three npm package)
+    or the copy shipped with the package (``web/vendor/three``)."""
+    candidates = [Path(explicit)] if explicit else [WEB / "vendor/three"]
     for c in candidates:
         if (c / "build/three.module.js").is_file() and (c / "examples/jsm/loaders/GLTFLoader.js").is_file():
             return c
     raise FileNotFoundError(
-        f"{candidates[0]}: three.js is not installed there (run: make setup-web, "
-        "or npm ci --prefix kimono_pipeline/web)"
+        f"{candidates[0]}: no three.js there (expected build/three.module.js and "
+        "examples/jsm/loaders/GLTFLoader.js)"
     )
 
 
@@ -219,7 +215,7 @@ def create_app(tryon: TryOn, *, three_dir=None):
     from werkzeug.exceptions import HTTPException  # noqa: PLC0415
 
     three = find_three(three_dir).resolve()
-    app = Flask("kimono_pipeline.serve", static_folder=None)
+    app = Flask("kimono_pipeline.serve.app", static_folder=None)
     app.config["MAX_CONTENT_LENGTH"] = MAX_REQUEST_BYTES
     library_glb = tryon.library_npz.with_name("library.glb")
 

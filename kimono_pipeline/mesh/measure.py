@@ -1,13 +1,15 @@
 """Measurements on meshes: edge-set dimensions, UV->3D distortion, mesh checks.
 
 All lengths in cm. A dimension is the sum of the lengths of a fixed set of mesh
-edges (method.md step 2); ``erihaba`` is measured on the folded collar, so its
+edges (docs/published_method.md, step 2); ``erihaba`` is measured on the folded collar, so its
 edge set is counted twice.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from ..tailoring.bolt import PART_ID
 
 #: Dimensions whose edge set measures half the dimension (the collar is worn folded).
 EDGE_SET_SCALE = {"erihaba": 2.0}
@@ -212,17 +214,6 @@ def manifold_report(F: np.ndarray, n_vertices: int) -> dict:
     }
 
 
-def vertex_components(F: np.ndarray, n: int) -> np.ndarray:
-    """(n,) int: connected-component label of every vertex (edges of ``F`` connect)."""
-    import scipy.sparse as sp  # noqa: PLC0415
-    from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
-
-    F = np.asarray(F, dtype=np.int64)
-    i = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
-    j = np.concatenate([F[:, 1], F[:, 2], F[:, 0]])
-    return connected_components(sp.coo_matrix((np.ones(len(i)), (i, j)), shape=(n, n)), directed=False)[1]
-
-
 def self_intersections(V: np.ndarray, F: np.ndarray) -> int:
     """Number of faces that intersect a non-adjacent face (MeshLab's exact test)."""
     import pymeshlab  # noqa: PLC0415 (heavy; only the checks need it)
@@ -243,7 +234,6 @@ def kimono_dimensions(V, F, uv, face_part, edge_sets: dict, probes: dict) -> dic
     3D edge-set lengths for most; 身丈 and おはしょり from the left back panel's
     UV (:func:`uv_dimensions`); 繰越 from the collar's UV (:data:`UV_EDGE_SETS`).
     """
-    from .bolt import PART_ID  # noqa: PLC0415
 
     m = dimensions(V, {k: e for k, e in edge_sets.items() if k not in UV_EDGE_SETS})
     for name, part in UV_EDGE_SETS.items():

@@ -25,6 +25,10 @@ import logging
 import numpy as np
 import scipy.sparse as sp
 
+from ..errors import RowsError
+from ..tailoring.bolt import cutting_layout
+from .topology import vertex_components
+
 log = logging.getLogger(__name__)
 
 #: The pieces whose rows :func:`key_row_depths` places, by the family name it
@@ -37,10 +41,6 @@ KEY_ROW_PIECES = {"migoro": ("migoro_L", "migoro_R"), "sode": ("sode_L", "sode_R
 SHIFT_TOL = 1e-6
 
 
-class RowsError(ValueError):
-    """Dimensions that the key rows need are missing."""
-
-
 def key_row_depths(dims: dict) -> dict:
     """Depth (cm along the bolt) of the rows the tailoring places, per piece
     family of :data:`KEY_ROW_PIECES`, for tailoring dimensions ``dims`` (cm).
@@ -51,7 +51,7 @@ def key_row_depths(dims: dict) -> dict:
     Below the sleeve's top fold: the same rows down to the armhole's bottom
     (the sleeve is sewn on along them), the cuff opening's bottom (袖口), where
     the rounded corner starts (袖丈 - 袖の丸み) and the bottom fold (袖丈)
-    (kimono_tailoring.md).
+    (docs/tailoring.md 2.1, 2.6).
     """
     need = ("kurikoshi", "erihaba", "sodetsuke", "okumisagari", "miyatsuguchi", "sodeguchi", "sodetake")
     for k in (*need, "sode_marumi"):
@@ -103,7 +103,6 @@ def template_rows(F, uv, face_part, part_names, template_dims: dict, skirt) -> d
         ``vertex_family`` (n,): a vertex on both families (the armhole seam,
         where their rows agree) is the sleeve's.
     """
-    from .bolt import cutting_layout  # noqa: PLC0415
 
     F = np.asarray(F, np.int64)
     uv = np.asarray(uv, float)
@@ -134,7 +133,6 @@ def template_rows(F, uv, face_part, part_names, template_dims: dict, skirt) -> d
 def skirt_faces(V, F) -> np.ndarray:
     """(m,) bool: the faces of the connected piece of cloth the hem belongs to
     (the skirt under the ohashori fold; the hem is the garment's lowest edge)."""
-    from .measure import vertex_components  # noqa: PLC0415
 
     F = np.asarray(F, np.int64)
     comp = vertex_components(F, len(V))

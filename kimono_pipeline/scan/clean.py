@@ -14,6 +14,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..io import write_json, write_ply
+from ..mesh.topology import vertex_components
+from .files import load_scan
+
 
 @dataclass(frozen=True)
 class CleanSettings:
@@ -96,7 +100,6 @@ def clean(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None, *, settings: 
 
 def _face_components(F: np.ndarray, n: int) -> np.ndarray:
     """Connected-component label of every face (faces sharing a vertex are connected)."""
-    from .measure import vertex_components  # noqa: PLC0415
 
     return vertex_components(F, n)[F[:, 0]]
 
@@ -106,8 +109,6 @@ def run(scan_dir, out_ply, out_json, **settings) -> dict:
 
     Without vertex colours no mannequin part is removed by colour (the figure
     ``mannequin_vertices_removed`` is then 0)."""
-    from .io import write_json, write_ply  # noqa: PLC0415
-    from .manifest import load_scan  # noqa: PLC0415
 
     V, F, colors, meta = load_scan(scan_dir)
     Vo, Fo, Co, fig = clean(V, F, colors, settings=CleanSettings(**settings))

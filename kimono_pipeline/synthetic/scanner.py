@@ -1,6 +1,6 @@
 """The virtual scanner: a generated kimono on its mannequin -> a raw scan.
 
-What it imitates (design.md, research/correspondence_spike.md): range images
+What it imitates (docs/method/synthetic.md, docs/research/correspondence_spike.md): range images
 from 16 viewpoints (8 around, 4 high, 4 low) with ~1 mm depth noise and
 grazing-angle dropout, normals per view, screened Poisson (depth 8) trimmed by
 density and by distance to the samples, vertex colours from the bolt texture,
@@ -14,9 +14,12 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from .constants import MM_PER_CM
-from .texture import bolt_color
+from ..mesh.topology import vertex_normals
+from ..tailoring.constants import MM_PER_CM
+from ..texture.prints import bolt_color
+from .mannequin import build_mannequin
 
 
 @dataclass(frozen=True)
@@ -78,9 +81,6 @@ def _sample_colors(V: np.ndarray, F: np.ndarray, samples, k: int = 8) -> np.ndar
     off along each axis (about half of a depth-8 cell), towards +x, +y, +z on
     every scan (benchmarks/pattern_study.py), so a colour cut between cloth
     and dress form fell that far off the cloth's edge."""
-    from scipy.spatial import cKDTree  # noqa: PLC0415
-
-    from .correspond import vertex_normals  # noqa: PLC0415
 
     P = np.asarray(samples.points)
     Np = np.asarray(samples.normals)
@@ -93,7 +93,7 @@ def _sample_colors(V: np.ndarray, F: np.ndarray, samples, k: int = 8) -> np.ndar
 
 
 def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = None):
-    """Simulate a scan of ``kimono`` (a :class:`~kimono_pipeline.garment.Kimono`).
+    """Simulate a scan of ``kimono`` (a :class:`~kimono_pipeline.synthetic.garment.Kimono`).
 
     Returns
     -------
@@ -102,8 +102,6 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
         uint8, ``pose`` (dict: template cm -> scan mm), ``stats`` (dict).
     """
     import open3d as o3d  # noqa: PLC0415 (heavy)
-
-    from .mannequin import build_mannequin  # noqa: PLC0415
 
     s = settings or ScannerSettings()
     # one stream per use: the pose and the fragments do not depend on what the

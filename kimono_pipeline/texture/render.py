@@ -2,16 +2,22 @@
 
 A small z-buffer rasteriser in numpy: orthographic views (front: from +Z, the
 wearer's front; back: from -Z), the bolt's print evaluated at every pixel from
-the interpolated bolt UV (:func:`kimono_pipeline.texture.bolt_color`, so the
+the interpolated bolt UV (:func:`kimono_pipeline.texture.prints.bolt_color`, so the
 motifs are exact at any resolution), Lambert shading, double-sided. No GPU,
 no display, byte-identical output. Lengths in cm.
 """
 
 from __future__ import annotations
 
+import os
+import shutil
+from pathlib import Path
+
 import numpy as np
 
-from .texture import bolt_color
+from ..errors import TextureError
+from ..io import load_library, load_ply, png_bytes
+from .prints import bolt_color
 
 #: Light direction (toward the light), view space: from the upper front left.
 LIGHT = np.array([-0.35, 0.45, 0.82])
@@ -83,7 +89,7 @@ def render_all(V, F, uv_sets: dict, patterns, *, view: str = "front", px_per_cm:
     uv_sets : dict
         Name -> (m, 3, 2) float bolt UV per face corner, cm.
     patterns : sequence of str
-        Names in :data:`kimono_pipeline.texture.PATTERNS`.
+        Names in :data:`kimono_pipeline.texture.prints.PATTERNS`.
     view : {"front", "back"}
     px_per_cm : float
         Image scale (the motifs show at this many pixels per cm).
@@ -157,24 +163,17 @@ def run(fitted_ply, uv_npy, library_npz, out_dir, *, px_per_cm: float, patterns,
     ``out_dir`` (built beside it and renamed into place, so a failure leaves no
     half-written folder).
     """
-    import os  # noqa: PLC0415
-    import shutil  # noqa: PLC0415
-    from pathlib import Path  # noqa: PLC0415
-
-    from .fit import load_library  # noqa: PLC0415
-    from .manifest import load_ply  # noqa: PLC0415
-    from .texture import png_bytes  # noqa: PLC0415
 
     lib = load_library(library_npz)
     _, V, F = load_ply(fitted_ply)
     after = np.load(uv_npy)
     if after.shape != lib["uv_corners"].shape:
-        raise ValueError(f"{uv_npy}: expected UV of shape {lib['uv_corners'].shape}, got {after.shape}")
+        raise TextureError(f"{uv_npy}: expected UV of shape {lib['uv_corners'].shape}, got {after.shape}")
     V_after = V
     if corrected_ply is not None:
         _, V_after, F_after = load_ply(corrected_ply)
         if not np.array_equal(F_after, F):
-            raise ValueError(f"{corrected_ply}: not the faces of {fitted_ply}")
+            raise TextureError(f"{corrected_ply}: not the faces of {fitted_ply}")
     images, scale = {}, {}
     uv_sets = {"before": lib["uv_corners"], "after": after}
     # one rasterisation per mesh and view: both UV sets share the fitted mesh unless relaxed

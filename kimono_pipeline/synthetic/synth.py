@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .bolt import PART_NAMES
+from .. import __version__
+from ..io import write_json, write_npy, write_npz, write_obj, write_ply, write_text
+from ..tailoring.bolt import PART_NAMES
+from ..tailoring.sizing import SCANNED, tailoring_dimensions
 from .garment import Kimono, build_kimono, make_spec
-from .io import write_json, write_npy, write_npz, write_obj, write_ply, write_text
 from .scanner import ScannerSettings, scan
-from .sizing import tailoring_dimensions
 
 log = logging.getLogger(__name__)
 
@@ -42,7 +42,7 @@ TARGETS = [
     {"id": "S_long_arm", "height": 153.0, "bust": 80.0, "waist": 61.0, "hip": 89.0, "yuki": 66.0},
     {"id": "L_short_arm", "height": 160.0, "bust": 86.0, "waist": 67.0, "hip": 93.0, "yuki": 63.0},
 ]
-BODY_KEYS = ("height", "bust", "waist", "hip", "yuki")
+BODY_KEYS = SCANNED
 TEMPLATE_EDGE = 1.3  # cm: about 11k vertices
 
 
@@ -126,7 +126,7 @@ def run_synth(
         "units": "mm",
         "body_cm": {key: float(body[key]) for key in BODY_KEYS if body.get(key) is not None},
         "scanner": {
-            "kind": "virtual (kimono_pipeline.scanner)",
+            "kind": "virtual (kimono_pipeline.synthetic.scanner)",
             "views": 16,
             "noise_mm": s.noise_mm,
             "poisson_depth": s.poisson_depth,

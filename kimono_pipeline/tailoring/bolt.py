@@ -2,11 +2,11 @@
 
 Bolt frame: ``u`` across the bolt (weft, 0..width), ``v`` along it (warp,
 0..length), both cm, seen from the printed face. Every part is a rectangle of
-the bolt (nothing is cut away: kimono_tailoring.md 3.1); inside it the
+the bolt (nothing is cut away: docs/tailoring.md 3.1); inside it the
 generator places the visible cloth by part-local coordinates ``(u_l, v_l)``
 which :meth:`Layout.to_bolt` translates onto the bolt.
 
-Order along the bolt (kimono_tailoring.md 3.2, canonical order for synthetic
+Order along the bolt (docs/tailoring.md 3.2, canonical order for synthetic
 data): sode_L, sode_R, migoro_L, migoro_R, then one length split lengthwise in
 two half-width strips: eri + tomoeri end to end | okumi_L + okumi_R end to end.
 """
@@ -17,15 +17,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import LayoutError
 from .constants import BOLT_LENGTH, BOLT_WIDTH, SA_HALF_STRIP, SA_HEM, SA_SLEEVE_BOTTOM
 
 #: The eight parts; the index is the part label stored per face.
 PART_NAMES = ("migoro_L", "migoro_R", "sode_L", "sode_R", "okumi_L", "okumi_R", "eri", "tomoeri")
 PART_ID = {name: i for i, name in enumerate(PART_NAMES)}
-
-
-class LayoutError(ValueError):
-    """The dimensions do not fit on the bolt; the message names what is short."""
 
 
 @dataclass(frozen=True)
@@ -75,7 +72,7 @@ class Layout:
 
 
 def cut_lengths(dims: dict) -> dict:
-    """Cut length (裁ち切り丈) of each part, cm (kimono_tailoring.md 3.2).
+    """Cut length (裁ち切り丈) of each part, cm (docs/tailoring.md 3.2).
 
     The body panel runs front hem -> shoulder fold -> back hem; from the fold to
     the hem it is 身丈 (背から) + 繰越, the 付け込み being taken into the collar
@@ -115,7 +112,7 @@ def cutting_layout(
     Parameters
     ----------
     dims : dict
-        Tailoring dimensions from :func:`kimono_pipeline.sizing.tailoring_dimensions`.
+        Tailoring dimensions from :func:`kimono_pipeline.tailoring.sizing.tailoring_dimensions`.
     bolt_width, bolt_length : float
         Bolt size, cm (width defaults to ``dims["bolt_width"]`` or 37.88).
 

@@ -5,11 +5,11 @@ SHAKU = 37.88
 SUN = SHAKU / 10.0
 BU = SHAKU / 100.0
 
-#: Standard narrow bolt (反物) width and length, cm (kimono_tailoring.md 3.1).
+#: Standard narrow bolt (反物) width and length, cm (docs/tailoring.md 3.1).
 BOLT_WIDTH = 37.88
 BOLT_LENGTH = 1250.0
 
-#: Seam allowances (縫い代), cm (kimono_tailoring.md 3.2, 3.3).
+#: Seam allowances (縫い代), cm (docs/tailoring.md 3.2, 3.3).
 SA_SENUI = 3 * BU  # back seam, 3分
 SA_HEM = 2.0  # hem turn-up (裾くけ代)
 SA_SLEEVE_BOTTOM = 2.3  # sleeve bottom seam (袖底)

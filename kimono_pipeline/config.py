@@ -1,0 +1,111 @@
+"""The project's input sheets: config.yaml and the scan manifest, validated against
+the JSON schemas shipped with the package (``kimono_pipeline/schemas``)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import jsonschema
+import yaml
+
+from .errors import ManifestError
+from .tailoring.sizing import FORMULAS, SCANNED
+
+SCHEMA_DIR = Path(__file__).with_name("schemas")
+#: The manifest's numeric columns: the body each scanned kimono was tailored for, cm.
+NUMERIC = SCANNED
+
+
+def _schema(name: str) -> dict:
+    with open(SCHEMA_DIR / f"{name}.schema.yaml", encoding="utf-8") as f:
+        return yaml.safe_load(f)
+
+
+def load_manifest(path) -> list[dict]:
+    """Rows of the scan sheet, validated, numbers as float, in file order."""
+    path = Path(path)
+    if not path.is_file():
+        raise ManifestError(f"{path}: manifest not found")
+    with open(path, encoding="utf-8", newline="") as f:
+        reader = csv.DictReader(f, delimiter="\t")
+        rows = list(reader)
+        header = reader.fieldnames or []
+    schema = _schema("manifest")
+    missing = [c for c in schema["required"] if c not in header]
+    if missing:
+        raise ManifestError(f"{path}: header lacks column(s) {missing}; expected {schema['required']}")
+    validator = jsonschema.Draft202012Validator(schema)
+    out, seen, bases, lines = [], set(), 0, []
+    for i, row in enumerate(rows, start=2):  # line numbers: header is line 1
+        rid = row.get("id") or f"line {i}"
+        rec = dict(row)
+        for k in NUMERIC:
+            try:
+                rec[k] = float(row[k])
+            except (TypeError, ValueError):
+                raise ManifestError(
+                    f"{path}: row {i} (id {rid}), field '{k}': expected a number in cm, got {row.get(k)!r}"
+                ) from None
+        err = next(iter(sorted(validator.iter_errors(rec), key=lambda e: list(e.path))), None)
+        if err is not None:
+            field = ".".join(str(p) for p in err.path) or "(row)"
+            raise ManifestError(f"{path}: row {i} (id {rid}), field '{field}': {err.message}")
+        if rec["id"] in seen:
+            raise ManifestError(f"{path}: row {i}, field 'id': duplicate id {rec['id']!r}")
+        seen.add(rec["id"])
+        bases += rec["role"] == "base"
+        out.append(rec)
+        lines.append(i)
+    if bases != 1:
+        raise ManifestError(f"{path}: field 'role': expected exactly one 'base' row, found {bases}")
+    for i, rec in zip(lines, out, strict=True):  # each row's scan: <manifest dir>/<id>/
+        scan_dir = path.parent / rec["id"]
+        missing = [n for n in ("scan.ply", "meta.yaml") if not (scan_dir / n).is_file()]
+        if missing:
+            raise ManifestError(
+                f"{path}: row {i} (id {rec['id']}), field 'id': {', '.join(missing)} missing; "
+                f"expected {scan_dir}/scan.ply and {scan_dir}/meta.yaml"
+            )
+    return out
+
+
+def _yaml_problem(exc) -> str:
+    """A YAML error in one line: what is wrong and where."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or " ".join(str(exc).split())
+    return f"{problem} (line {mark.line + 1}, column {mark.column + 1})" if mark else problem
+
+
+def validate_config(config: dict, path="config.yaml") -> dict:
+    """Validate a loaded config.yaml against its schema (and the sizing formulas)."""
+
+    validator = jsonschema.Draft202012Validator(_schema("config"))
+    err = next(iter(sorted(validator.iter_errors(config), key=lambda e: list(e.path))), None)
+    if err is not None:
+        key = ".".join(str(p) for p in err.path) or "(top level)"
+        raise ManifestError(f"{path}: key '{key}': {err.message}")
+    for name, choice in config["sizing"].get("formulas", {}).items():
+        if name not in FORMULAS or choice not in FORMULAS[name]:
+            raise ManifestError(
+                f"{path}: key 'sizing.formulas.{name}': expected one of "
+                f"{list(FORMULAS.get(name, FORMULAS))}, got {choice!r}"
+            )
+    names = [b["name"] for b in config["bodies"]]
+    if len(set(names)) != len(names):
+        raise ManifestError(f"{path}: key 'bodies': body names must be unique, got {names}")
+    return config
+
+
+def load_config(path) -> dict:
+    path = Path(path)
+    try:
+        with open(path, encoding="utf-8") as f:
+            config = yaml.safe_load(f)
+    except OSError as exc:
+        raise ManifestError(f"{path}: cannot read config: {exc.strerror or exc}") from None
+    except yaml.YAMLError as exc:
+        raise ManifestError(f"{path}: not valid YAML: {_yaml_problem(exc)}") from None
+    if not isinstance(config, dict):
+        raise ManifestError(f"{path}: expected a mapping at the top level")
+    return validate_config(config, path)

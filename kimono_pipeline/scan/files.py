@@ -1,0 +1,116 @@
+"""A scan directory: its ``meta.yaml`` and its mesh, loaded and checked (units, body)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ..config import _yaml_problem
+from ..errors import ManifestError, RegistrationError
+from ..io import load_ply
+from ..tailoring.sizing import MEASUREMENTS
+
+UNIT_TO_CM = {"mm": 0.1, "cm": 1.0, "m": 100.0}
+#: A worn kimono with its mannequin spans about 1.2-2.2 m: bounding-box diagonal
+#: ranges used to tell the unit when meta.yaml does not say it.
+DIAGONAL_CM = (120.0, 400.0)
+
+
+def detect_unit(V: np.ndarray) -> str:
+    """Unit of a scan from its size: the one that makes its diagonal plausible."""
+    diag = float(np.linalg.norm(V.max(0) - V.min(0)))
+    for unit, f in UNIT_TO_CM.items():
+        if DIAGONAL_CM[0] <= diag * f <= DIAGONAL_CM[1]:
+            return unit
+    raise RegistrationError(
+        f"scan diagonal {diag:g} (file units) is no garment in mm, cm or m "
+        f"(expected {DIAGONAL_CM[0]:g}-{DIAGONAL_CM[1]:g} cm)"
+    )
+
+
+def load_meta(scan_dir) -> dict:
+    """meta.yaml of a scan directory, checked for the fields the pipeline reads."""
+    if not Path(scan_dir).is_dir():
+        raise ManifestError(f"{scan_dir}: scan directory not found (expected scan.ply and meta.yaml in it)")
+    path = Path(scan_dir) / "meta.yaml"
+    if not path.is_file():
+        raise ManifestError(f"{path}: meta.yaml not found")
+    try:
+        meta = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ManifestError(f"{path}: not valid YAML: {_yaml_problem(exc)}") from None
+    if not isinstance(meta, dict):
+        raise ManifestError(f"{path}: expected a mapping of fields such as 'units' (mm, cm or m)")
+    units = meta.get("units")
+    if units is not None and units not in ("mm", "cm", "m"):
+        raise ManifestError(f"{path}: field 'units': expected 'mm', 'cm' or 'm', got {units!r}")
+    return meta
+
+
+def meta_body(scan_dir) -> dict | None:
+    """The body measurements (cm) of meta.yaml's ``body_cm``, the body the
+    scanned kimono was tailored for; None when meta.yaml has none."""
+    meta = load_meta(scan_dir)
+    body = meta.get("body_cm")
+    if body is None:
+        return None
+    path = Path(scan_dir) / "meta.yaml"
+    if not isinstance(body, dict):
+        raise ManifestError(
+            f"{path}: field 'body_cm': expected a mapping of measurements in cm (height: 158, ...)"
+        )
+    out = {}
+    for k in MEASUREMENTS:
+        v = body.get(k)
+        if v is None:
+            if k in ("yuki", "neck"):
+                continue
+            raise ManifestError(f"{path}: field 'body_cm.{k}' missing (cm)")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or v != v:
+            raise ManifestError(f"{path}: field 'body_cm.{k}': expected a number of cm, got {v!r}")
+        out[k] = float(v)
+    return out
+
+
+def check_units(V, meta: dict, meta_path) -> None:
+    """A scan's size must be a worn kimono's in the unit of its meta.yaml (or,
+    without ``units``, in one of mm, cm, m); raises :class:`ManifestError`
+    naming the field ``units`` otherwise."""
+
+    diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+    lo, hi = DIAGONAL_CM
+    fits = [u for u, f in UNIT_TO_CM.items() if lo <= diag * f <= hi]
+    units = meta.get("units")
+    if units is None:
+        if not fits:
+            raise ManifestError(
+                f"{meta_path}: field 'units' missing and the scan ({diag:g} file units across) is no "
+                f"worn kimono in mm, cm or m (expected {lo:g}-{hi:g} cm across); add units: mm, cm or m"
+            )
+    elif units not in fits:
+        hint = f"; in {fits[0]!r} it would be {diag * UNIT_TO_CM[fits[0]]:.0f} cm" if fits else ""
+        raise ManifestError(
+            f"{meta_path}: field 'units': in {units!r} the scan is {diag * UNIT_TO_CM[units]:.4g} cm "
+            f"across (bounding-box diagonal), expected {lo:g}-{hi:g} cm for a worn kimono{hint}"
+        )
+
+
+def load_scan(scan_dir, ply=None):
+    """Vertices, faces, colours and meta of a scan directory, checked.
+
+    Raises :class:`ManifestError` naming the file for
+    a missing, empty, truncated or non-finite scan, or one whose size does not
+    fit the unit of its meta.yaml.
+    """
+
+    scan_dir = Path(scan_dir)
+    meta = load_meta(scan_dir)
+    ply = Path(ply) if ply is not None else scan_dir / "scan.ply"
+    mesh, V, F = load_ply(ply)
+    check_units(V, meta, scan_dir / "meta.yaml")
+    colors = None
+    if getattr(mesh.visual, "kind", None) == "vertex":
+        colors = np.asarray(mesh.visual.vertex_colors)[:, :3]
+    return V, F, colors, meta
