@@ -8,10 +8,10 @@ VENV := .venv
 APT_PACKAGES := libusb-1.0-0 libgomp1
 
 JS := tests/js
-WEB := kimono_pipeline/web
+WEB := kimono_pipeline/serve/web
 PORT ?= 8765
 
-.PHONY: setup setup-test setup-web run serve test lint raw-scans clean
+.PHONY: setup setup-test run serve test lint raw-scans clean vendor-three
 
 $(VENV)/.installed: requirements.lock pyproject.toml
 	@missing=""; for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
@@ -38,26 +38,28 @@ $(JS)/node_modules/.installed: $(JS)/package.json $(JS)/package-lock.json
 	npm ci --prefix $(JS) --no-audit --no-fund --loglevel=error
 	touch $@
 
-# three.js for the pages of `kimono-pipeline serve`, served from here (no internet needed)
-$(WEB)/node_modules/.installed: $(WEB)/package.json $(WEB)/package-lock.json
-	@command -v npm >/dev/null 2>&1 || { \
-	  echo "installing apt packages: nodejs npm"; \
-	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
-	  $$SUDO apt-get update -qq && $$SUDO apt-get install -y -qq nodejs npm; }
+# three.js for the pages of `kimono-pipeline serve` ships in the package
+# ($(WEB)/vendor/three: the files the pages load, at the version $(WEB)/package.json
+# pins). A maintainer refreshes them after changing that pin:
+THREE_FILES := LICENSE build/three.module.js build/three.core.js \
+  examples/jsm/loaders/GLTFLoader.js examples/jsm/controls/OrbitControls.js \
+  examples/jsm/utils/BufferGeometryUtils.js examples/jsm/utils/SkeletonUtils.js
+vendor-three:
 	npm ci --prefix $(WEB) --no-audit --no-fund --loglevel=error
-	touch $@
+	rm -rf $(WEB)/vendor/three
+	for f in $(THREE_FILES); do mkdir -p $(WEB)/vendor/three/$$(dirname $$f); \
+	  cp $(WEB)/node_modules/three/$$f $(WEB)/vendor/three/$$f; done
+	rm -rf $(WEB)/node_modules
 
 setup: $(VENV)/.installed
 
-setup-web: $(WEB)/node_modules/.installed
-
-setup-test: setup setup-web $(JS)/node_modules/.installed
+setup-test: setup $(JS)/node_modules/.installed
 
 run: setup
 	$(VENV)/bin/snakemake --cores 2
 
 # the try-on page on http://127.0.0.1:$(PORT)/ (after the main job has built the library)
-serve: run setup-web
+serve: run
 	$(VENV)/bin/kimono-pipeline serve --library results/library/library.npz --port $(PORT)
 
 test: setup-test
