@@ -29,55 +29,83 @@ __all__ = [
 
 
 class InputError(ValueError):
-    """Bad input the user can fix; the message names the file, the field and what was expected."""
+    """Bad input the user can fix: a file, field or value. The message names the file, the
+    field and what was expected, in one line; the command line prints it and exits 2.
+    Derives from ``ValueError``.
+    """
 
 
 class ManifestError(InputError):
-    """A bad manifest or config; the message names file, row/key and field."""
+    """A bad manifest, config.yaml, scan directory or meta.yaml (:mod:`kimono_pipeline.config`,
+    :mod:`kimono_pipeline.scan.files`); the message names the file, the row or key and the
+    field.
+    """
 
 
 class SizingError(InputError):
-    """A body that the formulas or the bolt cannot serve; the message names why."""
+    """A body that the sizing formulas or the bolt cannot serve
+    (:mod:`kimono_pipeline.tailoring.sizing`): a measurement outside its realistic range, an
+    unknown formula, or a body too large for the bolt's width; the message names why.
+    """
 
 
 class LayoutError(InputError):
-    """The dimensions do not fit on the bolt; the message names what is short."""
+    """Tailoring dimensions whose pieces do not fit on the bolt
+    (:func:`kimono_pipeline.tailoring.bolt.cutting_layout`); the message names the piece or
+    the length that is short.
+    """
 
 
 class RowsError(InputError):
-    """Dimensions that the key rows need are missing."""
+    """Tailoring dimensions that lack a dimension the key rows need
+    (:func:`kimono_pipeline.mesh.rows.key_row_depths`); the message names it.
+    """
 
 
 class RegistrationError(InputError):
-    """An implausible registration; the message says which figure failed."""
+    """A scan whose unit cannot be told from its size, or whose registration into the template
+    frame is implausible (:mod:`kimono_pipeline.scan.register`); the message says which
+    figure failed.
+    """
 
 
 class CorrespondError(InputError):
-    """The scan cannot be put into correspondence (e.g. an opening is missing)."""
+    """A scan or template that cannot be put into correspondence, e.g. an opening is missing or
+    a setting is unknown; the message names what.
+    """
 
 
 class PartsError(InputError):
-    """A parts definition that does not fit the template (names the key)."""
+    """A parts definition that does not fit the template; the message names the key."""
 
 
 class EdgeSetError(InputError):
-    """An edge set that is not a measuring line of the template (names it)."""
+    """An edge set that is not a measuring line of the template; the message names the edge set."""
 
 
 class LibraryError(InputError):
-    """A scan that cannot go into the library, or a library that cannot be built."""
+    """A scan that cannot go into the library, or a library that cannot be built; the message
+    names the scan or the file.
+    """
 
 
 class FitError(InputError):
-    """A body the library cannot fit (names the measurement and the range)."""
+    """A body the library cannot fit, or a library file that cannot be read; the message names
+    the measurement and its range, or the file.
+    """
 
 
 class TextureError(InputError):
-    """A texture correction that cannot be done (names what is missing)."""
+    """A texture correction that cannot be done (an unknown pattern or method, a bad setting,
+    UV of the wrong shape); the message names what is missing or wrong.
+    """
 
 
 class RequestError(InputError):
-    """A bad request: ``field`` names the part at fault; answered with ``status``."""
+    """A bad request to the try-on server: ``field`` names the part of the request at fault
+    (None: the request as a whole) and ``status`` is the HTTP status it is answered with
+    (400 by default; 422 for a well-formed body the kimono cannot be made for).
+    """
 
     def __init__(self, message: str, field: str | None = None, status: int = 400):
         super().__init__(message)
@@ -85,4 +113,6 @@ class RequestError(InputError):
 
 
 class GarmentError(InputError):
-    """A body whose garment cannot be built with the given spec."""
+    """A body whose synthetic garment cannot be built with the given spec; the message names
+    the geometry that fails.
+    """
