@@ -23,7 +23,31 @@ def _schema(name: str) -> dict:
 
 
 def load_manifest(path) -> list[dict]:
-    """Rows of the scan sheet, validated, numbers as float, in file order."""
+    """Rows of the scan sheet (manifest.tsv), validated, in file order.
+
+    Each row is checked against ``manifest.schema.yaml``; the ids are unique,
+    exactly one row has role ``base``, and every row's scan directory
+    ``<manifest dir>/<id>/`` holds ``scan.ply`` and ``meta.yaml``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The tab-separated manifest.
+
+    Returns
+    -------
+    list of dict
+        One dict per row, keyed by column: ``id`` and ``role`` (``"base"`` or
+        ``"target"``) str, the body measurements of :data:`NUMERIC` as float
+        (cm), ``source`` str.
+
+    Raises
+    ------
+    ManifestError
+        Naming the file, the row (line and id) and the field: a missing file or
+        column, a value that is no number or breaks the schema, a duplicate id,
+        not exactly one base row, or a scan directory without its files.
+    """
     path = Path(path)
     if not path.is_file():
         raise ManifestError(f"{path}: manifest not found")
@@ -78,7 +102,27 @@ def _yaml_problem(exc) -> str:
 
 
 def validate_config(config: dict, path="config.yaml") -> dict:
-    """Validate a loaded config.yaml against its schema (and the sizing formulas)."""
+    """A loaded config.yaml, validated against its schema and the sizing formulas.
+
+    Parameters
+    ----------
+    config : dict
+        The parsed YAML.
+    path : str or path-like
+        The file it came from, for the messages.
+
+    Returns
+    -------
+    dict
+        ``config`` itself, unchanged.
+
+    Raises
+    ------
+    ManifestError
+        Naming the key: a schema violation, a ``sizing.formulas`` entry that is
+        not one of :data:`~kimono_pipeline.tailoring.sizing.FORMULAS`, or body
+        names that are not unique.
+    """
 
     validator = jsonschema.Draft202012Validator(_schema("config"))
     err = next(iter(sorted(validator.iter_errors(config), key=lambda e: list(e.path))), None)
@@ -98,6 +142,23 @@ def validate_config(config: dict, path="config.yaml") -> dict:
 
 
 def load_config(path) -> dict:
+    """Read and validate config.yaml (:func:`validate_config`).
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    dict
+        The validated config (lengths in cm).
+
+    Raises
+    ------
+    ManifestError
+        Naming the file: unreadable, not valid YAML (with line and column), not a
+        mapping at the top level, or invalid (:func:`validate_config`).
+    """
     path = Path(path)
     try:
         with open(path, encoding="utf-8") as f:

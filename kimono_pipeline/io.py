@@ -22,7 +22,24 @@ from .errors import FitError, InputError, ManifestError
 
 @contextmanager
 def atomic_path(path):
-    """Yield a temporary path beside ``path``; rename it over ``path`` on success."""
+    """Yield a temporary path beside ``path``; rename it over ``path`` on success.
+
+    A context manager: the block writes the temporary file, which replaces ``path``
+    in one rename when the block ends without an exception, so no reader ever sees
+    a half-written file. On an exception the temporary file is removed and the
+    exception propagates. The parent directory is created; the file gets mode 0644
+    (``mkstemp`` makes 0600).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to write.
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary file, in the same directory (so the rename is atomic).
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -37,15 +54,45 @@ def atomic_path(path):
 
 
 def write_bytes(path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (:func:`atomic_path`).
+
+    Parameters
+    ----------
+    path : str or path-like
+    data : bytes
+    """
     with atomic_path(path) as tmp:
         tmp.write_bytes(data)
 
 
 def write_text(path, text: str) -> None:
+    """Write ``text`` to ``path`` atomically, UTF-8 encoded.
+
+    Parameters
+    ----------
+    path : str or path-like
+    text : str
+    """
     write_bytes(path, text.encode("utf-8"))
 
 
 def write_json(path, obj) -> None:
+    """Write ``obj`` to ``path`` atomically as JSON: indented by 2, keys sorted, a final newline.
+
+    numpy arrays become lists and numpy scalars Python numbers, so equal objects
+    give equal bytes.
+
+    Parameters
+    ----------
+    path : str or path-like
+    obj : JSON-serialisable object
+        May contain numpy arrays and numpy scalars.
+
+    Raises
+    ------
+    TypeError
+        For a value of another type that JSON cannot hold.
+    """
     write_text(path, json.dumps(obj, indent=2, sort_keys=True, default=_json_default) + "\n")
 
 
@@ -58,10 +105,24 @@ def _json_default(o):
 
 
 def round_floats(obj, ndigits: int = 9):
-    """``obj`` with every float rounded: figures from multithreaded libraries
-    (open3d's ICP sums in parallel) then come out byte-identical run to run;
-    a zero is written without its sign (a residual of -1e-14 and one of +1e-14
-    are the same figure)."""
+    """``obj`` with every float rounded to ``ndigits`` decimals.
+
+    Figures from multithreaded libraries (open3d's ICP sums in parallel) then come
+    out byte-identical run to run; a zero is written without its sign (a residual
+    of -1e-14 and one of +1e-14 are the same figure).
+
+    Parameters
+    ----------
+    obj : float, dict, list, tuple, ndarray or any other value, nested
+    ndigits : int
+        Decimals kept.
+
+    Returns
+    -------
+    object
+        The same structure: floats (also numpy floats) rounded as Python floats,
+        dicts as dicts, tuples and arrays as lists; other values unchanged.
+    """
     if isinstance(obj, float | np.floating):
         return round(float(obj), ndigits) + 0.0
     if isinstance(obj, dict):
@@ -74,21 +135,54 @@ def round_floats(obj, ndigits: int = 9):
 
 
 def write_npy(path, arr) -> None:
+    """Write ``arr`` to ``path`` atomically as .npy (no pickles).
+
+    Parameters
+    ----------
+    path : str or path-like
+    arr : array_like
+    """
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:
             np.save(f, np.asarray(arr), allow_pickle=False)
 
 
 def write_npz(path, **arrays) -> None:
-    """Atomic compressed .npz; numpy stamps every member 1980-01-01, so equal
-    arrays give equal bytes."""
+    """Write ``arrays`` to ``path`` atomically as a compressed .npz.
+
+    numpy stamps every member 1980-01-01, so equal arrays give equal bytes.
+
+    Parameters
+    ----------
+    path : str or path-like
+    **arrays : array_like
+        Each stored under its keyword's name.
+    """
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as f:
             np.savez_compressed(f, **arrays)
 
 
 def ply_bytes(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None = None, comment: str = "") -> bytes:
-    """Binary little-endian PLY: float32 xyz, optional uint8 rgb, int32 faces."""
+    """A binary little-endian PLY of a triangle mesh.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, in the unit the caller writes (cm for the package's meshes, the
+        file unit for cleaned scans); stored as float32.
+    F : (m, 3) int
+        Triangles, indices into ``V``; stored as int32.
+    colors : (n, 3) uint8, optional
+        RGB per vertex (properties red, green, blue).
+    comment : str
+        One ``comment`` line of the header (e.g. the unit); none when empty.
+
+    Returns
+    -------
+    bytes
+        The PLY file.
+    """
     V = np.asarray(V, dtype="<f4")
     F = np.asarray(F, dtype="<i4")
     header = ["ply", "format binary_little_endian 1.0"]
@@ -114,6 +208,18 @@ def ply_bytes(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None = None, co
 
 
 def write_ply(path, V, F, colors=None, comment: str = "") -> None:
+    """Write the PLY of :func:`ply_bytes` to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or path-like
+    V : (n, 3) float
+        Vertices, in the unit the caller writes.
+    F : (m, 3) int
+    colors : (n, 3) uint8, optional
+    comment : str
+        One header comment line; none when empty.
+    """
     write_bytes(path, ply_bytes(V, F, colors, comment))
 
 
@@ -127,9 +233,28 @@ def write_obj(
     comment: str = "",
     material: tuple | None = None,
 ) -> None:
-    """Wavefront OBJ with per-corner ``vt`` and one group per part.
+    """Write a Wavefront OBJ atomically, with per-corner ``vt`` and one group per part.
 
-    ``material``: ``(mtl file name, material name)`` to reference (mtllib, usemtl).
+    Parameters
+    ----------
+    path : str or path-like
+    V : (n, 3) float
+        Vertices (cm in the package's files), written with 6 decimals.
+    F : (m, 3) int
+        Triangles, 0-based (written 1-based).
+    uv_corners : (m, 3, 2) float, optional
+        UV of every face corner, one ``vt`` per corner in face order (5 decimals),
+        in the unit the caller chooses (bolt cm, or bolt cm / texture size for a
+        tiled texture).
+    groups : (m,) int, optional
+        Group of every face: the faces are written group by group (stable order)
+        under a ``g`` line each.
+    group_names : sequence of str, optional
+        Name of every group index; the index itself when not given.
+    comment : str
+        A ``#`` first line; none when empty.
+    material : tuple of (str, str), optional
+        ``(mtl file name, material name)`` to reference (mtllib, usemtl).
     """
     lines = [f"# {comment}"] if comment else []
     if material is not None:
@@ -155,9 +280,30 @@ def write_obj(
 
 
 def load_npz(path, what: str, fields=(), error=InputError) -> dict:
-    """Every array of an .npz (no pickles), checked: a missing file, one that is no
-    intact .npz (truncated, another format) or that lacks one of ``fields``
-    raises ``error`` naming the file and what was expected, in one line."""
+    """Every array of an .npz (no pickles), checked.
+
+    Parameters
+    ----------
+    path : str or path-like
+    what : str
+        What the file is, for the messages (``"template"``, ``"library"``).
+    fields : sequence of str
+        Arrays the file must hold.
+    error : type
+        The :class:`~kimono_pipeline.errors.InputError` subclass to raise.
+
+    Returns
+    -------
+    dict
+        ``{name: ndarray}`` of every array in the file.
+
+    Raises
+    ------
+    InputError
+        (``error``) for a missing file, one that is no intact .npz (truncated,
+        another format) or one that lacks one of ``fields``; the one-line message
+        names the file and what was expected.
+    """
     path = Path(path)
     if not path.is_file():
         raise error(f"{path}: {what} not found")
@@ -181,11 +327,34 @@ TEMPLATE_FIELDS = ("V", "F", "uv_corners", "face_part", "part_names", "dims_json
 
 
 def load_template(template_dir) -> dict:
-    """The base template's arrays (cm): ``V`` (n, 3), ``F`` (m, 3), ``uv_corners``
-    (m, 3, 2), ``face_part`` (m,), ``part_names``, every ``edges_<dimension>``
-    (k, 2), and the decoded ``dims`` and ``info``.
+    """The base template's arrays, checked.
 
-    Raises ValueError naming the file and the field that is missing.
+    Parameters
+    ----------
+    template_dir : str or path-like
+        The directory holding ``template.npz``.
+
+    Returns
+    -------
+    dict
+        Every array of the file, and decoded:
+
+        - ``V`` : (n, 3) float, vertices, cm.
+        - ``F`` : (m, 3) int, triangles.
+        - ``uv_corners`` : (m, 3, 2) float, bolt UV of every face corner, cm.
+        - ``face_part`` : (m,) int, bolt piece of every face (index into ``part_names``).
+        - ``part_names`` : list of str, the eight pieces
+          (:data:`~kimono_pipeline.tailoring.bolt.PART_NAMES`).
+        - ``edges_<dimension>`` : (k, 2) int, the vertex pairs of each measuring line.
+        - ``dims`` : dict, the template's tailoring dimensions ``{name: cm}``.
+        - ``info`` : dict, the generator's facts about the template (e.g. ``uv_probes``).
+        - ``path`` : str, the file read.
+
+    Raises
+    ------
+    InputError
+        Naming the file and the field when ``template.npz`` is missing, unreadable
+        or lacks one of :data:`TEMPLATE_FIELDS`.
     """
     path = Path(template_dir) / "template.npz"
     t = load_npz(path, "template", TEMPLATE_FIELDS)
@@ -197,9 +366,30 @@ def load_template(template_dir) -> dict:
 
 
 def load_ply(ply, error=None):
-    """``(mesh, V (n, 3) float, F (m, 3) int)`` of a PLY, loaded with
-    ``process=False``; a missing, unreadable, empty or non-finite file raises
-    ``error`` (default :class:`ManifestError`) naming the file."""
+    """A PLY mesh, loaded with ``process=False`` (vertex order kept) and checked.
+
+    Parameters
+    ----------
+    ply : str or path-like
+    error : type, optional
+        The :class:`~kimono_pipeline.errors.InputError` subclass to raise
+        (default :class:`~kimono_pipeline.errors.ManifestError`).
+
+    Returns
+    -------
+    mesh : trimesh.Trimesh
+        As loaded (its ``visual`` carries the vertex colours, if any).
+    V : (n, 3) float64
+        Vertices, in the file's unit.
+    F : (m, 3) int64
+        Triangles.
+
+    Raises
+    ------
+    InputError
+        (``error``) naming the file, for a missing, unreadable, empty or
+        truncated mesh, or vertices with NaN or infinity.
+    """
     import trimesh  # noqa: PLC0415
 
     error = error or ManifestError
@@ -221,8 +411,21 @@ def load_ply(ply, error=None):
 
 
 def png_bytes(image: np.ndarray, *, px_per_cm: float | None = None) -> bytes:
-    """A PNG of an (h, w, 3) uint8 image; ``px_per_cm`` goes into its pHYs chunk
-    (pixels per metre), so viewers know the physical scale."""
+    """A PNG (8-bit RGB) of an image.
+
+    Parameters
+    ----------
+    image : (h, w, 3) uint8
+        RGB, row 0 at the top.
+    px_per_cm : float, optional
+        Scale written into the pHYs chunk (as pixels per metre), so viewers know
+        the physical size; no pHYs chunk when None.
+
+    Returns
+    -------
+    bytes
+        The PNG file.
+    """
 
     img = np.ascontiguousarray(image, dtype=np.uint8)
     h, w, _ = img.shape
@@ -239,6 +442,7 @@ def png_bytes(image: np.ndarray, *, px_per_cm: float | None = None) -> bytes:
     return out + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b"")
 
 
+#: Arrays every library.npz carries (``build_library`` writes them; :func:`load_library` checks them).
 LIBRARY_FIELDS = (
     "base_V", "F", "uv_corners", "piece", "face_part", "part_names", "target_names", "target_offsets",
     "dimension_names", "dimensions", "body_fields", "body_measurements",
@@ -246,8 +450,35 @@ LIBRARY_FIELDS = (
 
 
 def load_library(path) -> dict:
-    """The arrays of a library.npz, as a dict (cm); raises
-    :class:`~kimono_pipeline.errors.FitError` naming
-    the file for a missing, unreadable or incomplete one."""
+    """The arrays of a library.npz, checked.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The library.npz.
+
+    Returns
+    -------
+    dict
+        Every array of the file (lengths in cm); among them (t targets, n
+        vertices, m faces):
+
+        - ``base_V`` : (n, 3) float, the base shape.
+        - ``F`` : (m, 3) int, ``uv_corners`` (m, 3, 2) float, bolt cm.
+        - ``piece`` : (m,) int, bolt piece of every face; ``face_part`` : (m,) int,
+          part of the parts definition (index into ``part_names``).
+        - ``target_names`` : (t,) str; ``target_offsets`` : (t, n, 3) float, each
+          target's vertex offsets from ``base_V``.
+        - ``dimension_names`` : (d,) str; ``dimensions`` : (t + 1, d) float, the
+          dimensions of the base, then of each target.
+        - ``body_fields`` : (b,) str; ``body_measurements`` : (t + 1, b) float,
+          the body each shape was tailored for, base first.
+
+    Raises
+    ------
+    FitError
+        Naming the file, for a missing, unreadable or incomplete library
+        (one lacking one of :data:`LIBRARY_FIELDS`).
+    """
 
     return load_npz(path, "library", LIBRARY_FIELDS, FitError)
