@@ -27,7 +27,18 @@ PART_ID = {name: i for i, name in enumerate(PART_NAMES)}
 
 @dataclass(frozen=True)
 class Rect:
-    """A cut piece on the bolt: origin ``(u0, v0)`` and size, cm."""
+    """A cut piece on the bolt: a rectangle of the bolt frame, cm.
+
+    Parameters
+    ----------
+    u0, v0 : float
+        Corner of the rectangle with the smallest ``u`` (across the bolt) and
+        ``v`` (along it), bolt cm.
+    width : float
+        Extent across the bolt (along ``u``), cm.
+    length : float
+        Extent along the bolt (along ``v``), cm.
+    """
 
     u0: float
     v0: float
@@ -35,6 +46,20 @@ class Rect:
     length: float
 
     def contains(self, uv: np.ndarray, tol: float = 1e-6) -> np.ndarray:
+        """Which bolt points lie in the rectangle (borders included).
+
+        Parameters
+        ----------
+        uv : (..., 2) float
+            Points of the bolt, bolt cm.
+        tol : float
+            Slack around the rectangle, cm.
+
+        Returns
+        -------
+        (...) bool
+            True where the point lies within ``tol`` of the rectangle or inside it.
+        """
         uv = np.asarray(uv, dtype=float)
         return (
             (uv[..., 0] >= self.u0 - tol)
@@ -46,7 +71,17 @@ class Rect:
 
 @dataclass(frozen=True)
 class Layout:
-    """Where each part is cut from the bolt."""
+    """Where each part is cut from the bolt (:func:`cutting_layout`).
+
+    Parameters
+    ----------
+    bolt_width, bolt_length : float
+        The bolt's size, cm.
+    rects : dict
+        ``{part name: Rect}`` for each name of :data:`PART_NAMES`.
+    used_length : float
+        Bolt length the parts take, from ``v = 0``, cm.
+    """
 
     bolt_width: float
     bolt_length: float
@@ -54,11 +89,33 @@ class Layout:
     used_length: float
 
     def to_bolt(self, part: str, uv_local: np.ndarray) -> np.ndarray:
-        """Part-local ``(n, 2)`` cm -> bolt ``(n, 2)`` cm (a translation)."""
+        """Part-local coordinates -> bolt coordinates (a translation).
+
+        Parameters
+        ----------
+        part : str
+            One of :data:`PART_NAMES`.
+        uv_local : (n, 2) float
+            Coordinates from the part's rectangle corner ``(u0, v0)``, cm.
+
+        Returns
+        -------
+        (n, 2) float
+            The same points in the bolt frame, bolt cm.
+        """
         r = self.rects[part]
         return np.asarray(uv_local, dtype=float) + np.array([r.u0, r.v0])
 
     def as_dict(self) -> dict:
+        """The layout as plain data for JSON.
+
+        Returns
+        -------
+        dict
+            ``unit`` (``"cm"``), ``bolt_width``, ``bolt_length``, ``used_length``
+            (rounded to 4 decimals), all cm, and ``parts``: ``{part name: {"u0",
+            "v0", "width", "length"}}`` in cm.
+        """
         return {
             "unit": "cm",
             "bolt_width": self.bolt_width,
@@ -72,11 +129,24 @@ class Layout:
 
 
 def cut_lengths(dims: dict) -> dict:
-    """Cut length (裁ち切り丈) of each part, cm (docs/tailoring.md 3.2).
+    """Cut length (裁ち切り丈) of each kind of piece, cm (docs/tailoring.md 3.2).
 
     The body panel runs front hem -> shoulder fold -> back hem; from the fold to
     the hem it is 身丈 (背から) + 繰越, the 付け込み being taken into the collar
-    seam. No 揚げ (inner tuck) is cut.
+    seam. No 揚げ (inner tuck) is cut. A sleeve likewise runs over its top fold;
+    the collar and the 共衿 are cut in one length over the back centre.
+
+    Parameters
+    ----------
+    dims : dict
+        Tailoring dimensions ``{name: cm}``
+        (:func:`~kimono_pipeline.tailoring.sizing.tailoring_dimensions`).
+
+    Returns
+    -------
+    dict
+        ``{"migoro", "sode", "okumi", "eri", "tomoeri": cm}``: the length along
+        the bolt of one piece of each kind, seam allowances included.
     """
     mitake_kata = dims["mitake"] + dims["kurikoshi"]
     okumi = mitake_kata - dims["okumisagari"] + SA_HEM + 2.0
@@ -95,6 +165,17 @@ def collar_half_length(dims: dict) -> float:
 
     Along the seam: half the back neck slit, up the 繰越, down the front
     neckline to the 剣先 and down the 衽's slanted edge to the 衿先.
+
+    Parameters
+    ----------
+    dims : dict
+        Tailoring dimensions ``{name: cm}``
+        (:func:`~kimono_pipeline.tailoring.sizing.tailoring_dimensions`).
+
+    Returns
+    -------
+    float
+        Length, cm.
     """
     e = dims["erikata_aki"]
     drop = dims["ushirohaba"] - dims["maehaba"]
@@ -115,6 +196,11 @@ def cutting_layout(
         Tailoring dimensions from :func:`kimono_pipeline.tailoring.sizing.tailoring_dimensions`.
     bolt_width, bolt_length : float
         Bolt size, cm (width defaults to ``dims["bolt_width"]`` or 37.88).
+
+    Returns
+    -------
+    Layout
+        The rectangle of every part, in the order of the module docstring.
 
     Raises
     ------

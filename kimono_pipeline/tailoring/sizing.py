@@ -66,6 +66,8 @@ MIN_WRAP_EASE = 3.0
 #: A bolt wider than this is "wide" and flagged (standard 1尺 = 37.88 cm).
 WIDE_BOLT_THRESHOLD = 38.5
 
+#: The formulas each dimension can be computed with, by name (config.yaml
+#: ``sizing.formulas``); the first one is the default.
 FORMULAS = {
     "mitake": ("height", "height_plus_5"),
     "kitake": ("ratio_083", "ratio_080", "height_minus_26"),
@@ -80,7 +82,18 @@ FORMULAS = {
 
 @dataclass(frozen=True)
 class Body:
-    """Body measurements of the wearer, cm. ``yuki`` and ``neck`` are optional."""
+    """Body measurements of the wearer, cm.
+
+    Parameters
+    ----------
+    height, bust, waist, hip : float
+        Height and the bust, waist and hip girths, cm.
+    yuki : float, optional
+        Measured 裄 (C7 -> shoulder -> wrist, arm lowered 45°), cm; the sizing
+        derives it from the height when None.
+    neck : float, optional
+        Neck girth, cm; the sizing's standard 衿肩あき is used when None.
+    """
 
     height: float
     bust: float
@@ -90,13 +103,29 @@ class Body:
     neck: float | None = None
 
     def as_dict(self) -> dict:
-        """The measurements given, ``{name: cm}`` (``yuki`` and ``neck`` left out when None)."""
+        """The measurements given, ``{name: cm}`` (``yuki`` and ``neck`` left out when None).
+
+        Returns
+        -------
+        dict
+            ``{name: cm}``, the keyword arguments of :func:`tailoring_dimensions`.
+        """
         return {k: v for k, v in self.__dict__.items() if v is not None}
 
     @classmethod
     def from_mapping(cls, body) -> Body:
-        """The body of a mapping such as a config body or a manifest row: its
-        :data:`MEASUREMENTS` as floats; other keys (``name``, ``id``) and None are left out."""
+        """The body of a mapping such as a config body or a manifest row.
+
+        Parameters
+        ----------
+        body : mapping
+            Holds the :data:`MEASUREMENTS` (cm) as numbers or numeric strings; other
+            keys (``name``, ``id``) and measurements that are None are left out.
+
+        Returns
+        -------
+        Body
+        """
         return cls(**{k: float(body[k]) for k in MEASUREMENTS if body.get(k) is not None})
 
 
@@ -308,20 +337,74 @@ def _max_hip() -> float:
 
 
 def sizing_options(config_sizing: dict) -> dict:
-    """The keyword options of :func:`tailoring_dimensions` (``bolt_width``,
-    ``formulas``) from config.yaml's ``sizing:`` mapping."""
+    """The keyword options of :func:`tailoring_dimensions` from config.yaml's ``sizing:`` mapping.
+
+    Parameters
+    ----------
+    config_sizing : dict
+        config.yaml's ``sizing:`` mapping: ``bolt_width`` (cm) and, optionally,
+        ``formulas``.
+
+    Returns
+    -------
+    dict
+        ``{"bolt_width": cm, "formulas": {dimension: formula name}}``.
+    """
     return {"bolt_width": config_sizing["bolt_width"], "formulas": dict(config_sizing.get("formulas") or {})}
 
 
-#: The body measurements (cm) :func:`tailoring_dimensions` takes.
 def body_dimensions(body: dict, *, bolt_width: float = BOLT_WIDTH, formulas: dict | None = None) -> dict:
-    """:func:`tailoring_dimensions` of a body mapping (other keys such as
-    ``name`` and measurements given as None are left out)."""
+    """:func:`tailoring_dimensions` of a body mapping.
+
+    Parameters
+    ----------
+    body : mapping
+        A config body, a manifest row or meta.yaml's ``body_cm``: the
+        measurements (cm); other keys such as ``name``, and measurements given
+        as None, are left out (:meth:`Body.from_mapping`).
+    bolt_width : float
+        Usable bolt width, cm.
+    formulas : dict, optional
+        Alternative formula per dimension, see :data:`FORMULAS`.
+
+    Returns
+    -------
+    dict
+        As :func:`tailoring_dimensions`: ``{name: cm}`` and the bolt figures.
+
+    Raises
+    ------
+    SizingError
+        As :func:`tailoring_dimensions`.
+    """
     return tailoring_dimensions(**Body.from_mapping(body).as_dict(), formulas=formulas, bolt_width=bolt_width)
 
 
 def run(body: dict, out_json, *, bolt_width: float = BOLT_WIDTH, formulas: dict | None = None):
-    """Stage ``size_body``: a config body -> its tailoring dimensions JSON (cm)."""
+    """Stage ``size_body``: a config body -> its tailoring dimensions JSON (cm).
+
+    Parameters
+    ----------
+    body : dict
+        A body of config.yaml: ``name`` and the measurements (cm).
+    out_json : str or path-like
+        Written with ``name``, ``unit`` (``"cm"``), ``body`` (the measurements
+        given) and every entry of the returned dict.
+    bolt_width : float
+        Usable bolt width, cm.
+    formulas : dict, optional
+        Alternative formula per dimension, see :data:`FORMULAS`.
+
+    Returns
+    -------
+    dict
+        As :func:`tailoring_dimensions`.
+
+    Raises
+    ------
+    SizingError
+        As :func:`tailoring_dimensions`, the message prefixed with the body's name.
+    """
 
     measures = {k: body[k] for k in MEASUREMENTS if body.get(k) is not None}
     try:
