@@ -33,16 +33,24 @@ def _cot_weights(P: np.ndarray) -> np.ndarray:
 
 
 class ARAP:
-    """Precomputed ARAP solver.
+    """Precomputed ARAP solver: the cotangent Laplacian of the rest shapes, factorised once.
 
     Parameters
     ----------
     F : (m, 3) int
         Triangles (only these enter the energy).
     rest : (m, 3, d) float
-        Rest coordinates of every face corner.
+        Rest coordinates of every face corner, d = 2 (a flat pattern, bolt cm)
+        or 3, in the unit of the positions solved for.
     fixed : (n,) bool
-        Vertices that keep their position.
+        Vertices that keep their position; its length is the number of vertices.
+
+    Attributes
+    ----------
+    w : (m, 3) float
+        Half-cotangent weight of the edge opposite each corner (at least :data:`MIN_COT`).
+    free, cons : (k,) int
+        Indices of the free and of the fixed vertices.
     """
 
     def __init__(self, F: np.ndarray, rest: np.ndarray, fixed: np.ndarray):
@@ -82,7 +90,20 @@ class ARAP:
         return U @ Vt  # closest matrix with orthonormal columns (no reflection for d = 2)
 
     def solve(self, X0: np.ndarray, iters: int = 30) -> np.ndarray:
-        """Relax ``X0`` ((n, 3)) for ``iters`` local-global iterations."""
+        """Relax ``X0`` for ``iters`` local-global iterations.
+
+        Parameters
+        ----------
+        X0 : (n, 3) float
+            Start positions, cm; the fixed vertices keep theirs.
+        iters : int
+            Iterations (each: best rotations per face, then one linear solve).
+
+        Returns
+        -------
+        (n, 3) float
+            The relaxed positions, cm (a new array).
+        """
         X = np.array(X0, dtype=float, copy=True)
         for _ in range(iters):
             R = self._rotations(X)
@@ -98,5 +119,21 @@ class ARAP:
 
 
 def arap(V, F, rest, fixed, iters: int = 30) -> np.ndarray:
-    """One call: relax ``V`` toward the per-corner ``rest`` shapes, ``fixed`` vertices kept."""
+    """One call: relax ``V`` toward the per-corner ``rest`` shapes, ``fixed`` vertices kept.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Start positions, cm.
+    F : (m, 3) int
+    rest : (m, 3, d) float
+        Rest coordinates of every face corner (d = 2 or 3), cm.
+    fixed : (n,) bool
+    iters : int
+
+    Returns
+    -------
+    (n, 3) float
+        The relaxed positions, cm (see :class:`ARAP`).
+    """
     return ARAP(F, rest, fixed).solve(V, iters)

@@ -27,15 +27,18 @@ def split_by_uv(F: np.ndarray, uv_corners: np.ndarray):
     Parameters
     ----------
     F : (m, 3) int
+        Triangles, indices of template vertices.
     uv_corners : (m, 3, d) float
-        UV of every face corner (d = 2; 4 for two UV sets side by side).
+        UV of every face corner (d = 2; 4 for two UV sets side by side), bolt
+        cm; UVs of one vertex that agree to 1e-6 count as one.
 
     Returns
     -------
-    vertex : (k,) int
+    vertex : (k,) int64
         Template vertex of every glTF vertex.
-    uv : (k, d) float
-    faces : (m, 3) int
+    uv : (k, d) float64
+        UV of every glTF vertex.
+    faces : (m, 3) int64
         ``F`` re-indexed into the glTF vertices.
     """
     corner_v = np.asarray(F, dtype=np.int64).ravel()
@@ -81,7 +84,7 @@ def glb_bytes(
     Parameters
     ----------
     V : (n, 3) float
-        Vertices, cm.
+        Vertices, cm (written in metres).
     F : (m, 3) int
         Triangles, counter-clockwise seen from outside.
     uv_corners : (m, 3, 2) float, optional
@@ -91,13 +94,16 @@ def glb_bytes(
     target_names : sequence of str, optional
         One name per target (``mesh.extras.targetNames``, read by Blender and three.js).
     name : str
+        Name of the mesh and its node.
     extras : dict, optional
         Written into the asset's ``extras``.
     texture_png : bytes, optional
         A PNG of one repeat of the bolt's print, embedded as the base colour
-        texture and tiled (REPEAT); ``TEXCOORD_0`` is then the UV in repeats,
-        ``(u / width, -v / length)`` for ``texture_cm = (width, length)`` (glTF's
-        t runs down the image, the bolt's v up).
+        texture and tiled (REPEAT).
+    texture_cm : (float, float), optional
+        ``(width, length)`` of that repeat, cm: the texture coordinates are then
+        the UV in repeats, ``(u / width, -v / length)`` (glTF's t runs down the
+        image, the bolt's v up); without it, metres of bolt.
     uv_alt_corners : (m, 3, 2) float, optional
         A second UV set (cm), written as ``TEXCOORD_1`` in the same unit: the
         try-on page toggles between the corrected and the uncorrected UV.
@@ -105,6 +111,12 @@ def glb_bytes(
         :func:`split_by_uv` of UVs with the same discontinuities, computed once
         (the try-on server's corrected UVs always split like the library's): every
         corner of a glTF vertex must have the same UV.
+
+    Returns
+    -------
+    bytes
+        The .glb file; ``mesh.extras.template_vertex_count`` is ``n``. The same
+        arrays give the same bytes.
     """
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)

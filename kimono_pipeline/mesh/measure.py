@@ -16,13 +16,40 @@ EDGE_SET_SCALE = {"erihaba": 2.0}
 
 
 def edge_set_length(V: np.ndarray, edges: np.ndarray) -> float:
-    """Sum of the 3D lengths of ``edges`` ((k, 2) int) on vertices ``V`` ((n, 3))."""
+    """Sum of the 3D lengths of ``edges`` on vertices ``V``.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, cm.
+    edges : (k, 2) int
+        Vertex pairs.
+
+    Returns
+    -------
+    float
+        Length, cm.
+    """
     edges = np.asarray(edges, dtype=np.int64)
     return float(np.linalg.norm(V[edges[:, 0]] - V[edges[:, 1]], axis=1).sum())
 
 
 def dimensions(V: np.ndarray, edge_sets: dict) -> dict:
-    """Every dimension of ``edge_sets`` measured on ``V``, cm."""
+    """Every dimension of ``edge_sets`` measured on ``V``, cm.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, cm.
+    edge_sets : dict
+        ``{dimension name: (k, 2) int edges}``.
+
+    Returns
+    -------
+    dict
+        ``{dimension name: cm}``; the edge set of a dimension in
+        :data:`EDGE_SET_SCALE` counts that many times.
+    """
     return {name: EDGE_SET_SCALE.get(name, 1.0) * edge_set_length(V, e) for name, e in edge_sets.items()}
 
 
@@ -41,6 +68,33 @@ def uv_dimensions(
     left-back face corner. 身丈 is the panel's UV extent from the hem to the
     collar band plus ``collar_overlap`` (cm, the 3D length of the centre back
     hidden under the collar, from the erihaba edge set).
+
+    Parameters
+    ----------
+    uv : (m, 3, 2) float
+        Bolt UV of every face corner, cm.
+    F : (m, 3) int
+    face_part : (m,) int ndarray
+        Bolt piece of every face.
+    probes : dict
+        ``{"collar_band_bottom", "fold_edge_upper", "fold_edge_skirt", "hem":
+        vertex index}`` (the template's ``info["uv_probes"]``).
+    part_left_back : int
+        The left back panel's label in ``face_part``.
+    collar_overlap : float
+        cm, added to 身丈.
+
+    Returns
+    -------
+    dict
+        ``{"mitake": cm, "ohashori": cm}``: 身丈 (the UV extent, bolt cm, plus
+        ``collar_overlap``) and おはしょり (the bolt length between the two sides
+        of the fold edge, bolt cm).
+
+    Raises
+    ------
+    ValueError
+        When a probe vertex is on no face of ``part_left_back``.
     """
 
     def v_of(vertex):
@@ -64,6 +118,28 @@ def uv_edge_set_length(
 
     Used for 繰越: the collar is worn pulled back (衣紋), so no 3D length of the
     worn surface equals it; the cloth beside the neck slit still carries it.
+
+    Parameters
+    ----------
+    F : (m, 3) int
+    uv : (m, 3, 2) float
+        Bolt UV of every face corner, cm.
+    face_part : (m,) int ndarray
+        Bolt piece of every face.
+    edges : (k, 2) int
+        Vertex pairs.
+    part : int
+        The piece whose faces the UV is read on (the first face holding each edge).
+
+    Returns
+    -------
+    float
+        Length, bolt cm.
+
+    Raises
+    ------
+    ValueError
+        When an edge is on no face of ``part``.
     """
     total = 0.0
     F = np.asarray(F)
@@ -94,9 +170,9 @@ def uv_singular_values(V: np.ndarray, F: np.ndarray, uv: np.ndarray):
         Larger and smaller singular value per triangle (1 = no stretch).
     uv_area : (m,) float
         Signed UV area (negative: the UV triangle is flipped against the
-        surface orientation).
+        surface orientation), UV unit squared.
     area : (m,) float
-        3D area.
+        3D area, unit of ``V`` squared.
     """
     J, uv_area, area = _uv_to_3d(np.asarray(V, float), np.asarray(F), np.asarray(uv, float))
     return np.linalg.svd(J, compute_uv=False), uv_area, area
@@ -160,8 +236,26 @@ def _area_percentile(x, area, q):
 
 
 def grain_report(V, F, uv) -> dict:
-    """Area-weighted figures of :func:`grain_stretch`: p95 and max of |s - 1| over
-    warp and weft, p95 of |shear| (degrees), flipped triangles."""
+    """Area-weighted figures of :func:`grain_stretch` over a mesh.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, cm.
+    F : (m, 3) int
+    uv : (m, 3, 2) float
+        Bolt UV per face corner, cm.
+
+    Returns
+    -------
+    dict
+        ``stretch_dev_p95`` and ``stretch_dev_max``: area-weighted 95th
+        percentile and maximum of the larger of ``|s_weft - 1|`` and
+        ``|s_warp - 1|``; ``weft_stretch_mean`` and ``warp_stretch_mean``:
+        area-weighted means of ``s_weft`` and ``s_warp``; ``shear_deg_p95``:
+        area-weighted 95th percentile of ``|shear_deg|``, degrees (all float);
+        ``flipped``: int, triangles with UV area <= 0.
+    """
     su, sv, shear, uv_area, area = grain_stretch(V, F, uv)
     dev = np.maximum(np.abs(su - 1.0), np.abs(sv - 1.0))
     return {
@@ -175,7 +269,25 @@ def grain_report(V, F, uv) -> dict:
 
 
 def stretch_report(V, F, uv, lo=0.9, hi=1.1) -> dict:
-    """Area fraction with both singular values in [lo, hi], flips, percentiles."""
+    """Area fraction with both singular values in ``[lo, hi]``, flips, percentiles.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, cm.
+    F : (m, 3) int
+    uv : (m, 3, 2) float
+        UV per face corner, cm.
+    lo, hi : float
+        Accepted range of the singular values (:func:`uv_singular_values`).
+
+    Returns
+    -------
+    dict
+        ``area_fraction_in_range`` (float, 0..1), ``flipped`` (int, triangles
+        with UV area <= 0), ``stretch_dev_p95`` and ``stretch_dev_max`` (float,
+        area-weighted 95th percentile and maximum of the larger ``|s - 1|``).
+    """
     s, uv_area, area = uv_singular_values(V, F, uv)
     ok = (s[:, 0] <= hi) & (s[:, 1] >= lo)
     dev = np.abs(s - 1.0).max(axis=1)
@@ -189,7 +301,22 @@ def stretch_report(V, F, uv, lo=0.9, hi=1.1) -> dict:
 
 
 def manifold_report(F: np.ndarray, n_vertices: int) -> dict:
-    """Edge manifoldness, vertex manifoldness (one fan per vertex) and orientation."""
+    """Edge manifoldness, vertex manifoldness (one fan per vertex) and orientation.
+
+    Parameters
+    ----------
+    F : (m, 3) int
+    n_vertices : int
+
+    Returns
+    -------
+    dict
+        Counts (int): ``non_manifold_edges`` (on more than two faces),
+        ``misoriented_edges`` (directed edges used more than once: neighbouring
+        faces of opposite orientation), ``boundary_edges``,
+        ``vertices_with_odd_boundary`` and ``vertices_with_many_boundary_edges``
+        (boundary edges other than 0 or 2 at a vertex), ``unused_vertices``.
+    """
     F = np.asarray(F, dtype=np.int64)
     he = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
     key = np.sort(he, axis=1)
@@ -215,7 +342,17 @@ def manifold_report(F: np.ndarray, n_vertices: int) -> dict:
 
 
 def self_intersections(V: np.ndarray, F: np.ndarray) -> int:
-    """Number of faces that intersect a non-adjacent face (MeshLab's exact test)."""
+    """Number of faces that intersect a non-adjacent face (MeshLab's exact test).
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+
+    Returns
+    -------
+    int
+    """
     import pymeshlab  # noqa: PLC0415 (heavy; only the checks need it)
 
     ms = pymeshlab.MeshSet()
@@ -233,6 +370,30 @@ def kimono_dimensions(V, F, uv, face_part, edge_sets: dict, probes: dict) -> dic
 
     3D edge-set lengths for most; 身丈 and おはしょり from the left back panel's
     UV (:func:`uv_dimensions`); 繰越 from the collar's UV (:data:`UV_EDGE_SETS`).
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, cm.
+    F : (m, 3) int
+    uv : (m, 3, 2) float
+        Bolt UV of every face corner, cm.
+    face_part : (m,) int ndarray
+        Bolt piece of every face (:data:`~kimono_pipeline.tailoring.bolt.PART_ID`).
+    edge_sets : dict
+        ``{dimension name: (k, 2) int edges}``, including ``kurikoshi`` and ``erihaba``.
+    probes : dict
+        The UV probe vertices of :func:`uv_dimensions`.
+
+    Returns
+    -------
+    dict
+        ``{dimension name: cm}`` for every edge set, plus ``mitake`` and ``ohashori``.
+
+    Raises
+    ------
+    ValueError
+        When a probe or a 繰越 edge is not on the piece it is read on.
     """
 
     m = dimensions(V, {k: e for k, e in edge_sets.items() if k not in UV_EDGE_SETS})

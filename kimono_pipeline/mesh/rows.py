@@ -42,8 +42,7 @@ SHIFT_TOL = 1e-6
 
 
 def key_row_depths(dims: dict) -> dict:
-    """Depth (cm along the bolt) of the rows the tailoring places, per piece
-    family of :data:`KEY_ROW_PIECES`, for tailoring dimensions ``dims`` (cm).
+    """Depth (cm along the bolt) of the rows the tailoring places, per piece family.
 
     Below the body panel's shoulder fold: the back neckline (繰越), the collar
     band's lower edge (+ 衿幅 / 2, the collar worn folded), the armhole's bottom
@@ -52,6 +51,25 @@ def key_row_depths(dims: dict) -> dict:
     (the sleeve is sewn on along them), the cuff opening's bottom (袖口), where
     the rounded corner starts (袖丈 - 袖の丸み) and the bottom fold (袖丈)
     (docs/tailoring.md 2.1, 2.6).
+
+    Parameters
+    ----------
+    dims : dict
+        Tailoring dimensions ``{name: cm}``.
+
+    Returns
+    -------
+    dict
+        ``{"migoro": {row: cm}, "sode": {row: cm}}`` (the families of
+        :data:`KEY_ROW_PIECES`); rows ``neckline``, ``collar_band``,
+        ``armhole_bottom`` for both, ``kensaki`` and ``miyatsuguchi_bottom`` for
+        the body panels, ``cuff_bottom``, ``corner_top`` and ``bottom_fold`` for
+        the sleeves.
+
+    Raises
+    ------
+    RowsError
+        When ``dims`` lacks a dimension the rows need.
     """
     need = ("kurikoshi", "erihaba", "sodetsuke", "okumisagari", "miyatsuguchi", "sodeguchi", "sodetake")
     for k in (*need, "sode_marumi"):
@@ -86,8 +104,10 @@ def template_rows(F, uv, face_part, part_names, template_dims: dict, skirt) -> d
     F : (m, 3) int
     uv : (m, 3, 2) float
         Bolt UV of every face corner, cm.
-    face_part, part_names
-        The bolt piece of every face and the pieces' names.
+    face_part : (m,) int
+        The bolt piece of every face (index into ``part_names``).
+    part_names : sequence of str
+        The pieces' names (:data:`~kimono_pipeline.tailoring.bolt.PART_NAMES`).
     template_dims : dict
         The template's tailoring dimensions (cm): its cutting layout puts each
         piece's fold in the middle of its rectangle.
@@ -97,11 +117,18 @@ def template_rows(F, uv, face_part, part_names, template_dims: dict, skirt) -> d
     Returns
     -------
     dict
-        ``face_depth`` (m,) float (NaN off the families), ``face_family`` (m,)
-        int (index into :data:`KEY_ROW_PIECES`, -1: none), ``face_sign`` (m,)
-        (+1 where the depth grows with the bolt's v), ``vertex_depth`` and
-        ``vertex_family`` (n,): a vertex on both families (the armhole seam,
-        where their rows agree) is the sleeve's.
+        ``face_depth`` (m,) float, cm (NaN off the families), ``face_family``
+        (m,) int (index into :data:`KEY_ROW_PIECES`, -1: none), ``face_sign``
+        (m,) float (+1 where the depth grows with the bolt's v, -1 where it
+        shrinks, 0 off the families), ``vertex_depth`` (n,) float, cm and
+        ``vertex_family`` (n,) int: a vertex on both families (the armhole seam,
+        where their rows agree) is the sleeve's; ``key_depth``:
+        :func:`key_row_depths` of ``template_dims``.
+
+    Raises
+    ------
+    RowsError
+        When ``template_dims`` lacks a dimension the key rows need.
     """
 
     F = np.asarray(F, np.int64)
@@ -131,8 +158,21 @@ def template_rows(F, uv, face_part, part_names, template_dims: dict, skirt) -> d
 
 
 def skirt_faces(V, F) -> np.ndarray:
-    """(m,) bool: the faces of the connected piece of cloth the hem belongs to
-    (the skirt under the ohashori fold; the hem is the garment's lowest edge)."""
+    """The faces of the connected piece of cloth the hem belongs to.
+
+    That is the skirt under the ohashori fold: the hem is the garment's lowest
+    edge.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, cm, y up.
+    F : (m, 3) int
+
+    Returns
+    -------
+    (m,) bool
+    """
 
     F = np.asarray(F, np.int64)
     comp = vertex_components(F, len(V))
@@ -140,12 +180,21 @@ def skirt_faces(V, F) -> np.ndarray:
 
 
 def key_row_knots(template_key: dict, key: dict):
-    """Per family of :data:`KEY_ROW_PIECES`, (template, body) depths (cm,
-    increasing) of the fold and the key rows; None when the body's rows are
-    not in the template's order (the map would fold back).
+    """The piecewise-linear map of depths below the fold, template -> body, per family.
 
-    ``template_key``, ``key``: :func:`key_row_depths` of the template and of
-    the body.
+    Parameters
+    ----------
+    template_key, key : dict
+        :func:`key_row_depths` of the template and of the body.
+
+    Returns
+    -------
+    list of (t, b) or None
+        Per family of :data:`KEY_ROW_PIECES`, in order: the template's depths
+        ``t`` and the body's ``b`` ((r + 1,) float each, cm, increasing) of the
+        fold (0) and the key rows, sorted by the template's depth. None (and a
+        warning logged) when the body's rows are not in the template's order
+        (the map would fold back).
     """
     out = []
     for fam in KEY_ROW_PIECES:
@@ -161,10 +210,26 @@ def key_row_knots(template_key: dict, key: dict):
 
 
 def depth_derivative(F, uv, rows: dict) -> sp.csr_matrix:
-    """(n, n) sparse: X ((n, 3) cm) -> the derivative of the surface along the
-    depth below the fold at every vertex of the families (zero elsewhere): each
-    face's UV -> 3D Jacobian along the bolt, area-weighted over the vertex's
-    family faces."""
+    """The operator that gives the derivative of the surface along the depth below the fold.
+
+    Each face's UV -> 3D Jacobian along the bolt, signed so that it points to
+    growing depth, area-weighted over the vertex's family faces; zero at
+    vertices off the families.
+
+    Parameters
+    ----------
+    F : (m, 3) int
+    uv : (m, 3, 2) float
+        Bolt UV of every face corner, cm.
+    rows : dict
+        :func:`template_rows`.
+
+    Returns
+    -------
+    (n, n) scipy.sparse.csr_matrix
+        ``D @ X`` for vertices ``X`` ((n, 3), cm) is the (n, 3) derivative
+        dX / d(depth) (cm per cm of bolt).
+    """
     F = np.asarray(F, np.int64)
     uv = np.asarray(uv, float)
     n = len(rows["vertex_depth"])
@@ -183,9 +248,24 @@ def depth_derivative(F, uv, rows: dict) -> sp.csr_matrix:
 
 
 def row_shift(rows: dict, knots, *, to_template: bool) -> np.ndarray:
-    """(n,) cm: how far along its depth each vertex moves between the body's
-    rows and the template's (``to_template``) or back; beyond the last key row
-    the shift stays the last one's."""
+    """How far along its depth each vertex moves between the body's rows and the template's.
+
+    Beyond the last key row the shift stays the last one's.
+
+    Parameters
+    ----------
+    rows : dict
+        :func:`template_rows`.
+    knots : list of (t, b)
+        :func:`key_row_knots` (not None).
+    to_template : bool
+        True: from the body's rows to the template's; False: back.
+
+    Returns
+    -------
+    (n,) float
+        Shift along the depth, cm (0 off the families).
+    """
     out = np.zeros(len(rows["vertex_depth"]))
     for fam, (t, b) in enumerate(knots):
         m = rows["vertex_family"] == fam
@@ -197,9 +277,28 @@ def row_shift(rows: dict, knots, *, to_template: bool) -> np.ndarray:
 
 
 def dims_row_shift(rows: dict, dims: dict, *, to_template: bool) -> np.ndarray | None:
-    """:func:`row_shift` between the template's rows and the key rows of
-    tailoring dimensions ``dims`` (cm); None when there is nothing to move
-    (no shift above :data:`SHIFT_TOL`, or rows not in the template's order)."""
+    """:func:`row_shift` between the template's rows and the key rows of tailoring dimensions ``dims``.
+
+    Parameters
+    ----------
+    rows : dict
+        :func:`template_rows` (its ``key_depth`` is the template's).
+    dims : dict
+        Tailoring dimensions ``{name: cm}``.
+    to_template : bool
+        As :func:`row_shift`.
+
+    Returns
+    -------
+    (n,) float or None
+        Shift along the depth, cm; None when there is nothing to move (no shift
+        above :data:`SHIFT_TOL`, or rows not in the template's order).
+
+    Raises
+    ------
+    RowsError
+        When ``dims`` lacks a dimension the key rows need.
+    """
     knots = key_row_knots(rows["key_depth"], key_row_depths(dims))
     if knots is None:
         return None
@@ -208,15 +307,54 @@ def dims_row_shift(rows: dict, dims: dict, *, to_template: bool) -> np.ndarray |
 
 
 def move_rows(X: np.ndarray, D: sp.csr_matrix, shift: np.ndarray | None) -> np.ndarray:
-    """``X`` ((n, 3) cm) with every vertex moved along the surface by its
-    ``shift`` ((n,) cm along its depth; None: ``X`` itself), first order: the
-    shift times the surface's derivative along the depth (``D``,
-    :func:`depth_derivative`)."""
+    """``X`` with every vertex moved along the surface by its shift, to first order.
+
+    The move is the shift times the surface's derivative along the depth
+    (``D``, :func:`depth_derivative`).
+
+    Parameters
+    ----------
+    X : (n, 3) float
+        Vertices, cm.
+    D : (n, n) scipy.sparse.csr_matrix
+        :func:`depth_derivative`.
+    shift : (n,) float or None
+        cm along each vertex's depth (:func:`dims_row_shift`); None: no move.
+
+    Returns
+    -------
+    (n, 3) float
+        Moved vertices, cm (``X`` itself when ``shift`` is None).
+    """
     return X if shift is None else X + shift[:, None] * (D @ X)
 
 
 def to_template_rows(X: np.ndarray, rows: dict, D: sp.csr_matrix, dims: dict) -> np.ndarray:
-    """``X`` ((n, 3) cm, its rows at the key rows of ``dims``) with every
-    upper-body and sleeve vertex moved along the surface to where the
-    template's rows are (:func:`move_rows`)."""
+    """``X``, whose rows lie at the key rows of ``dims``, moved to the template's rows.
+
+    Every upper-body and sleeve vertex moves along the surface to where the
+    template's rows are (:func:`move_rows`), so that shapes of sizes whose key
+    rows differ blend row by row.
+
+    Parameters
+    ----------
+    X : (n, 3) float
+        Vertices in the template's topology, cm.
+    rows : dict
+        :func:`template_rows`.
+    D : (n, n) scipy.sparse.csr_matrix
+        :func:`depth_derivative`.
+    dims : dict
+        Tailoring dimensions ``{name: cm}`` of the body ``X`` was made for.
+
+    Returns
+    -------
+    (n, 3) float
+        Vertices, cm.
+
+    Raises
+    ------
+    RowsError
+        When ``dims`` lacks a dimension the key rows need.
+    """
     return move_rows(X, D, dims_row_shift(rows, dims, to_template=True))

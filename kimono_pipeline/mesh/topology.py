@@ -8,7 +8,17 @@ from scipy.sparse.csgraph import connected_components
 
 
 def boundary_loops(F: np.ndarray) -> list[np.ndarray]:
-    """Ordered vertex indices of every boundary loop of ``F`` ((m, 3) int)."""
+    """Ordered vertex indices of every boundary loop of ``F`` (libigl).
+
+    Parameters
+    ----------
+    F : (m, 3) int
+
+    Returns
+    -------
+    list of (k,) int64
+        One array per loop, its vertices in order along the loop.
+    """
     import igl  # noqa: PLC0415
 
     return [np.asarray(L, dtype=np.int64) for L in igl.boundary_loop_all(np.asarray(F, dtype=np.int64))]
@@ -19,8 +29,22 @@ def _face_normals(X: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 
 def vertex_normals(X: np.ndarray, F: np.ndarray, VF=None) -> np.ndarray:
-    """(n, 3) unit area-weighted vertex normals; ``VF`` is the (n, m) vertex-face
-    incidence when it is precomputed."""
+    """Unit area-weighted vertex normals.
+
+    Parameters
+    ----------
+    X : (n, 3) float
+        Vertices.
+    F : (m, 3) int ndarray
+        Triangles; their orientation gives the normals' side.
+    VF : (n, m) scipy.sparse matrix, optional
+        The vertex-face incidence, when it is precomputed.
+
+    Returns
+    -------
+    (n, 3) float
+        Unit normals (zero at a vertex on no face).
+    """
     if VF is None:
         m = len(F)
         VF = sp.csr_matrix((np.ones(3 * m), (F.T.ravel(), np.tile(np.arange(m), 3))), shape=(len(X), m))
@@ -29,7 +53,19 @@ def vertex_normals(X: np.ndarray, F: np.ndarray, VF=None) -> np.ndarray:
 
 
 def vertex_components(F: np.ndarray, n: int) -> np.ndarray:
-    """(n,) int: connected-component label of every vertex (edges of ``F`` connect)."""
+    """Connected-component label of every vertex (edges of ``F`` connect).
+
+    Parameters
+    ----------
+    F : (m, 3) int
+    n : int
+        Number of vertices.
+
+    Returns
+    -------
+    (n,) int
+        Labels 0, 1, ...; a vertex on no face is a component of its own.
+    """
 
     F = np.asarray(F, dtype=np.int64)
     i = np.concatenate([F[:, 0], F[:, 1], F[:, 2]])
@@ -38,13 +74,37 @@ def vertex_components(F: np.ndarray, n: int) -> np.ndarray:
 
 
 def edge_slots(X: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """(m, 3, d): edge vector of each face's slot k, from corner k+2 to corner k+1
-    (the edge opposite corner k, as the cotangent weights are indexed)."""
+    """Edge vector of each face's slot k, from corner k+2 to corner k+1.
+
+    That is the edge opposite corner k, as the cotangent weights are indexed.
+
+    Parameters
+    ----------
+    X : (n, d) float
+        Vertex coordinates (3D, or UV with d = 2).
+    F : (m, 3) int ndarray
+
+    Returns
+    -------
+    (m, 3, d) float
+    """
     return np.stack([X[F[:, (k + 1) % 3]] - X[F[:, (k + 2) % 3]] for k in range(3)], 1)
 
 
 def edge_chains(E: np.ndarray) -> list[np.ndarray]:
-    """Vertex chains ((k,) int each, in order) of edges ``E`` ((e, 2) int) that form open paths."""
+    """Vertex chains of edges ``E`` that form open paths.
+
+    Parameters
+    ----------
+    E : (e, 2) int
+        Edges; each vertex on at most two of them.
+
+    Returns
+    -------
+    list of (k,) int64
+        One chain per path, its vertices in order from the path's end with the
+        smaller index; closed loops are left out.
+    """
     adj: dict = {}
     for a, b in E:
         adj.setdefault(int(a), []).append(int(b))
