@@ -21,7 +21,22 @@ from .files import load_scan
 
 @dataclass(frozen=True)
 class CleanSettings:
-    """Cleaning settings; colours are RGB in [0, 1]."""
+    """Cleaning settings (config.yaml ``clean:``); colours are RGB in [0, 1].
+
+    Parameters
+    ----------
+    mannequin_colors : list of (3,) float
+        Colours of the dress form's visible parts (neck stub, hands, stand).
+    color_tolerance : float
+        A vertex whose colour lies within this RGB distance of one of them is
+        the mannequin's and is removed.
+    min_component_fraction : float
+        Components with fewer faces than this fraction of the largest
+        component's are removed.
+    max_hole_edges : int
+        Largest hole closed, in boundary edges: smaller than any garment opening
+        at ~0.5 cm edges, so hem, cuffs and neckline stay open.
+    """
 
     mannequin_colors: list = field(default_factory=lambda: [[0.86, 0.76, 0.66], [0.18, 0.18, 0.2]])
     color_tolerance: float = 0.06
@@ -35,8 +50,26 @@ def clean(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None, *, settings: 
     Parameters
     ----------
     V : (n, 3) float
+        Vertices, in the scan's unit.
     F : (m, 3) int
     colors : (n, 3) uint8 or None
+        Vertex colours; without them no vertex is removed by colour.
+    settings : CleanSettings, optional
+        Defaults to ``CleanSettings()``.
+
+    Returns
+    -------
+    V : (n', 3) float
+        Vertices, in the scan's unit.
+    F : (m', 3) int
+    colors : (n', 3) uint8 or None
+    fig : dict
+        Counts (int): ``vertices_in``, ``faces_in``,
+        ``mannequin_vertices_removed``, ``components_in``,
+        ``components_removed``, ``faces_in_removed_components``,
+        ``holes_closed``, ``non_manifold_edges``, ``boundary_loops``,
+        ``vertices_out``, ``faces_out``, ``components_out``; and
+        ``two_manifold`` (bool).
     """
     import pymeshlab  # noqa: PLC0415 (heavy)
 
@@ -108,7 +141,28 @@ def run(scan_dir, out_ply, out_json, **settings) -> dict:
     """Stage ``clean_scan``: scan directory -> cleaned PLY (scan unit) + figures JSON.
 
     Without vertex colours no mannequin part is removed by colour (the figure
-    ``mannequin_vertices_removed`` is then 0)."""
+    ``mannequin_vertices_removed`` is then 0).
+
+    Parameters
+    ----------
+    scan_dir : str or path-like
+        Holds ``scan.ply`` and ``meta.yaml``.
+    out_ply, out_json : str or path-like
+        Written: the cleaned mesh and the figures.
+    **settings
+        Fields of :class:`CleanSettings`.
+
+    Returns
+    -------
+    dict
+        The figures of :func:`clean` and ``unit`` (meta.yaml's ``units``, or
+        ``"unknown"``).
+
+    Raises
+    ------
+    ManifestError
+        For a scan directory that :func:`~kimono_pipeline.scan.files.load_scan` refuses.
+    """
 
     V, F, colors, meta = load_scan(scan_dir)
     Vo, Fo, Co, fig = clean(V, F, colors, settings=CleanSettings(**settings))

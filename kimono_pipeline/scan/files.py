@@ -12,6 +12,7 @@ from ..errors import ManifestError, RegistrationError
 from ..io import load_ply
 from ..tailoring.sizing import MEASUREMENTS
 
+#: cm per file unit, for each unit meta.yaml may name.
 UNIT_TO_CM = {"mm": 0.1, "cm": 1.0, "m": 100.0}
 #: A worn kimono with its mannequin spans about 1.2-2.2 m: bounding-box diagonal
 #: ranges used to tell the unit when meta.yaml does not say it.
@@ -19,7 +20,24 @@ DIAGONAL_CM = (120.0, 400.0)
 
 
 def detect_unit(V: np.ndarray) -> str:
-    """Unit of a scan from its size: the one that makes its diagonal plausible."""
+    """Unit of a scan from its size: the one that makes its diagonal plausible.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, in the file's unit.
+
+    Returns
+    -------
+    str
+        The first of ``"mm"``, ``"cm"``, ``"m"`` in which the bounding-box
+        diagonal lies within :data:`DIAGONAL_CM`.
+
+    Raises
+    ------
+    RegistrationError
+        When it fits none of them.
+    """
     diag = float(np.linalg.norm(V.max(0) - V.min(0)))
     for unit, f in UNIT_TO_CM.items():
         if DIAGONAL_CM[0] <= diag * f <= DIAGONAL_CM[1]:
@@ -31,7 +49,23 @@ def detect_unit(V: np.ndarray) -> str:
 
 
 def load_meta(scan_dir) -> dict:
-    """meta.yaml of a scan directory, checked for the fields the pipeline reads."""
+    """meta.yaml of a scan directory, checked for the fields the pipeline reads.
+
+    Parameters
+    ----------
+    scan_dir : str or path-like
+
+    Returns
+    -------
+    dict
+        The parsed meta.yaml; ``units``, when given, is ``"mm"``, ``"cm"`` or ``"m"``.
+
+    Raises
+    ------
+    ManifestError
+        Naming the file: a missing directory or meta.yaml, invalid YAML, no
+        mapping, or a bad ``units``.
+    """
     if not Path(scan_dir).is_dir():
         raise ManifestError(f"{scan_dir}: scan directory not found (expected scan.ply and meta.yaml in it)")
     path = Path(scan_dir) / "meta.yaml"
@@ -50,8 +84,25 @@ def load_meta(scan_dir) -> dict:
 
 
 def meta_body(scan_dir) -> dict | None:
-    """The body measurements (cm) of meta.yaml's ``body_cm``, the body the
-    scanned kimono was tailored for; None when meta.yaml has none."""
+    """The body the scanned kimono was tailored for, from meta.yaml's ``body_cm``.
+
+    Parameters
+    ----------
+    scan_dir : str or path-like
+
+    Returns
+    -------
+    dict or None
+        ``{measurement: cm}`` (float) of the
+        :data:`~kimono_pipeline.tailoring.sizing.MEASUREMENTS` given (``yuki`` and
+        ``neck`` optional); None when meta.yaml has no ``body_cm``.
+
+    Raises
+    ------
+    ManifestError
+        Naming the field: ``body_cm`` not a mapping, a required measurement
+        missing or one that is not a number (as :func:`load_meta` too).
+    """
     meta = load_meta(scan_dir)
     body = meta.get("body_cm")
     if body is None:
@@ -75,9 +126,25 @@ def meta_body(scan_dir) -> dict | None:
 
 
 def check_units(V, meta: dict, meta_path) -> None:
-    """A scan's size must be a worn kimono's in the unit of its meta.yaml (or,
-    without ``units``, in one of mm, cm, m); raises :class:`ManifestError`
-    naming the field ``units`` otherwise."""
+    """Check that a scan's size is a worn kimono's in the unit of its meta.yaml.
+
+    Without ``units`` the size must fit one of mm, cm, m.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, in the file's unit.
+    meta : dict
+        The scan's meta.yaml (:func:`load_meta`).
+    meta_path : str or path-like
+        For the messages.
+
+    Raises
+    ------
+    ManifestError
+        Naming the field ``units`` when the bounding-box diagonal, in that unit,
+        lies outside :data:`DIAGONAL_CM` (with a hint at the unit that fits).
+    """
 
     diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
     lo, hi = DIAGONAL_CM
@@ -100,9 +167,29 @@ def check_units(V, meta: dict, meta_path) -> None:
 def load_scan(scan_dir, ply=None):
     """Vertices, faces, colours and meta of a scan directory, checked.
 
-    Raises :class:`ManifestError` naming the file for
-    a missing, empty, truncated or non-finite scan, or one whose size does not
-    fit the unit of its meta.yaml.
+    Parameters
+    ----------
+    scan_dir : str or path-like
+        Holds ``meta.yaml`` and (unless ``ply`` is given) ``scan.ply``.
+    ply : str or path-like, optional
+        A mesh read instead of ``scan_dir/scan.ply`` (e.g. the cleaned scan), in
+        the unit of ``scan_dir/meta.yaml``.
+
+    Returns
+    -------
+    V : (n, 3) float64
+        Vertices, in the file's unit.
+    F : (m, 3) int64
+    colors : (n, 3) uint8 or None
+        RGB per vertex, when the PLY has vertex colours.
+    meta : dict
+        The scan's meta.yaml.
+
+    Raises
+    ------
+    ManifestError
+        Naming the file for a missing, empty, truncated or non-finite scan, or
+        one whose size does not fit the unit of its meta.yaml.
     """
 
     scan_dir = Path(scan_dir)

@@ -27,6 +27,25 @@ from .files import UNIT_TO_CM, detect_unit, load_scan
 
 @dataclass(frozen=True)
 class RegisterSettings:
+    """Registration settings (config.yaml ``register:``).
+
+    Parameters
+    ----------
+    voxel : float
+        Voxel size the scan is downsampled with for ICP, cm.
+    yaw_hypotheses : int
+        Start yaws, evenly spaced over the full turn.
+    max_corr, fine_corr : float
+        Correspondence distance of the coarse and of the final ICP, cm.
+    tukey_k : float
+        Scale of the Tukey loss of the robust refinement, cm.
+    min_fitness : float
+        Least fraction of scan samples with a template point within
+        ``fine_corr`` for a plausible registration.
+    max_rmse : float
+        Largest inlier RMSE for a plausible registration, cm.
+    """
+
     voxel: float = 1.5  # cm, ICP sampling
     yaw_hypotheses: int = 12
     max_corr: float = 6.0  # cm, coarse ICP
@@ -51,17 +70,34 @@ def register(
 ) -> dict:
     """Similarity taking scan ``V`` ((n, 3), file unit) into the template frame (cm).
 
+    Parameters
+    ----------
+    V : (n, 3) float
+        The cleaned scan's vertices, in the file's unit.
+    unit : str or None
+        ``"mm"``, ``"cm"`` or ``"m"`` from meta.yaml; None: told from the size
+        (:func:`~kimono_pipeline.scan.files.detect_unit`).
+    template_V : (k, 3) float
+        The base template's vertices, cm.
+    template_F : (l, 3) int
+        Its triangles.
+    settings : RegisterSettings, optional
+
     Returns
     -------
     dict
-        ``matrix`` (4, 4) scan -> template cm, ``scale`` (cm per file unit),
-        ``unit``, ``unit_source``, ``fitness``, ``inlier_rmse_cm``, ``yaw_deg``,
-        ``tilt_deg`` (of the scan's up axis), ``hypotheses``.
+        ``matrix`` (4, 4) float, homogeneous scan coordinates (file unit) ->
+        template cm; ``scale`` (cm per file unit); ``unit`` and ``unit_source``
+        (``"meta.yaml"`` or ``"detected from the size"``); ``fitness`` and
+        ``inlier_rmse_cm`` of the final ICP; ``yaw_deg`` and ``tilt_deg`` (of
+        the scan's up axis), degrees; ``hypotheses``: per start yaw
+        ``{"yaw0_deg", "fitness", "rmse"}``.
 
     Raises
     ------
     RegistrationError
-        Low fitness or high RMSE after the best hypothesis.
+        Low fitness or high RMSE after the best hypothesis, or a unit that is
+        not mm, cm or m (or cannot be told from the size).
     """
     import open3d as o3d  # noqa: PLC0415 (heavy)
 
@@ -137,7 +173,35 @@ def run(scan_dir, template_dir, out_ply, out_json, *, ply=None, **settings) -> d
     """Stage ``register_scan``: scan (file unit, any pose) -> template frame, cm.
 
     ``ply`` replaces ``scan_dir/scan.ply`` (the workflow passes the cleaned scan;
-    the unit still comes from ``scan_dir/meta.yaml``)."""
+    the unit still comes from ``scan_dir/meta.yaml``).
+
+    Parameters
+    ----------
+    scan_dir : str or path-like
+    template_dir : str or path-like
+        Holds the base template's ``template.npz``.
+    out_ply, out_json : str or path-like
+        Written: the registered scan (cm, template frame) and the figures.
+    ply : str or path-like, optional
+    **settings
+        Fields of :class:`RegisterSettings`.
+
+    Returns
+    -------
+    dict
+        The figures of :func:`register` without ``matrix``, plus
+        ``matrix_scan_to_template`` (4 x 4 nested list, rounded to 9 decimals)
+        and ``unit_out`` (``"cm"``).
+
+    Raises
+    ------
+    RegistrationError
+        As :func:`register`, naming the scan file.
+    ManifestError
+        For a scan directory that :func:`~kimono_pipeline.scan.files.load_scan` refuses.
+    InputError
+        For a missing or incomplete template.
+    """
 
     V, F, colors, meta = load_scan(scan_dir, ply)
     t = load_template(template_dir)

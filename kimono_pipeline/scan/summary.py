@@ -20,7 +20,25 @@ from .files import UNIT_TO_CM, detect_unit, load_scan
 
 
 def summarize_scan(V: np.ndarray, F: np.ndarray, unit: str) -> dict:
-    """Counts, extent (cm), components and boundary loops of a scan mesh."""
+    """Counts, extent (cm), components and boundary loops of a scan mesh.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, in ``unit``.
+    F : (m, 3) int
+    unit : str
+        ``"mm"``, ``"cm"`` or ``"m"``.
+
+    Returns
+    -------
+    dict
+        ``vertices``, ``faces`` (int); ``extent_cm``: bounding-box size
+        ``[x, y, z]``, cm; ``area_cm2``; ``components`` (face components joined
+        by shared edges), ``largest_component_faces``, ``small_components``
+        (under 100 faces), ``boundary_edges``, ``non_manifold_edges`` (on more
+        than two faces), all int.
+    """
     scale = UNIT_TO_CM[unit]
     mesh = trimesh.Trimesh(V * scale, F, process=False)
     comps = trimesh.graph.connected_component_labels(mesh.face_adjacency, len(F))
@@ -42,7 +60,27 @@ def summarize_scan(V: np.ndarray, F: np.ndarray, unit: str) -> dict:
 
 
 def run(scan_dir, out_json) -> dict:
-    """Summarise ``scan_dir`` (scan.ply + meta.yaml) into ``out_json``."""
+    """Summarise ``scan_dir`` (scan.ply + meta.yaml) into ``out_json``.
+
+    Parameters
+    ----------
+    scan_dir : str or path-like
+    out_json : str or path-like
+
+    Returns
+    -------
+    dict
+        ``id`` (meta.yaml's, else the directory name), ``unit_in`` (meta.yaml's
+        ``units``, else told from the size), the figures of
+        :func:`summarize_scan` and ``sha256`` of scan.ply.
+
+    Raises
+    ------
+    ManifestError
+        For a scan directory that :func:`~kimono_pipeline.scan.files.load_scan` refuses.
+    RegistrationError
+        When no unit is given and none fits the size.
+    """
     scan_dir = Path(scan_dir)
     V, F, _, meta = load_scan(scan_dir)
     ply = scan_dir / "scan.ply"
@@ -55,7 +93,28 @@ def run(scan_dir, out_json) -> dict:
 
 
 def run_table(summary_jsons, manifest, out_tsv) -> int:
-    """Stage ``summarize_scans``: one TSV row per scan, in manifest order."""
+    """Stage ``summarize_scans``: one TSV row per scan, in manifest order.
+
+    Parameters
+    ----------
+    summary_jsons : sequence of str or path-like
+        The JSONs of :func:`run`, one per scan; the rows follow this order (the
+        workflow passes them in manifest order).
+    manifest : str or path-like
+        The scan sheet (for each scan's role).
+    out_tsv : str or path-like
+        Written: id, role, the counts and ``extent_{x,y,z}_cm``.
+
+    Returns
+    -------
+    int
+        Number of scan rows written.
+
+    Raises
+    ------
+    ManifestError
+        As :func:`~kimono_pipeline.config.load_manifest`.
+    """
 
     rows = {r["id"]: r for r in load_manifest(manifest)}
     cols = [
