@@ -67,7 +67,7 @@ rule correct_texture:
         "benchmarks/rule_benchmarks/correct_texture/{body}.tsv"
     params:
         body=body_params,
-        template_dir=config["template"],
+        template_dir=template_dir,
         texture=config["texture"],
         sizing=SIZING,
         parts=config["parts"],

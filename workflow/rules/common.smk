@@ -96,3 +96,8 @@ def scan_row(wildcards):
 def scan_body(wildcards):
     row = scan_row(wildcards)
     return {k: row[k] for k in BODY_FIELDS if row.get(k) is not None}
+
+
+def template_dir(wildcards, input):
+    """The template's directory, as the rule's own template input gives it."""
+    return str(Path(input.template).parent)

@@ -10,7 +10,7 @@ rule build_parts:
     benchmark:
         "benchmarks/rule_benchmarks/build_parts/parts.tsv"
     params:
-        template_dir=config["template"],
+        template_dir=template_dir,
         parts=config["parts"],
     script:
         "../scripts/build_parts.py"
@@ -29,7 +29,7 @@ rule build_edge_sets:
     benchmark:
         "benchmarks/rule_benchmarks/build_edge_sets/edge_sets.tsv"
     params:
-        template_dir=config["template"],
+        template_dir=template_dir,
         parts=config["parts"],
     script:
         "../scripts/build_edge_sets.py"
@@ -50,7 +50,7 @@ rule measure_scan:
         "benchmarks/rule_benchmarks/measure_scan/{scan}.tsv"
     params:
         row=scan_row,
-        template_dir=config["template"],
+        template_dir=template_dir,
         accept=config["library"]["accept"],
     script:
         "../scripts/measure_scan.py"
@@ -84,7 +84,7 @@ rule build_library:
     params:
         scans=SCANS,
         base_scan=config["base_scan"],
-        template_dir=config["template"],
+        template_dir=template_dir,
         # each scan's body: its key rows move it to the template's rows
         sizing=SIZING,
     script:

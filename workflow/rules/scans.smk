@@ -66,7 +66,7 @@ rule register_scan:
         "benchmarks/rule_benchmarks/register_scan/{scan}.tsv"
     params:
         scan_dir=lambda wc: f"{RAW}/{wc.scan}",
-        template_dir=config["template"],
+        template_dir=template_dir,
         settings=config["register"],
     script:
         "../scripts/register_scan.py"
@@ -85,7 +85,7 @@ rule correspond_scan:
     benchmark:
         "benchmarks/rule_benchmarks/correspond_scan/{scan}.tsv"
     params:
-        template_dir=config["template"],
+        template_dir=template_dir,
         settings=config["correspond"],
         # the body the scanned kimono was tailored for: its sizing gives the pieces' stretch
         body=scan_body,
