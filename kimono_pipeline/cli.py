@@ -21,6 +21,10 @@ from .tailoring.sizing import MEASUREMENTS
 log = logging.getLogger("kimono_pipeline.cli")
 
 
+#: what a --scan directory holds
+SCAN_DIR_HELP = "scan directory (meta.yaml and its mesh: scan.ply, .obj, .glb, .gltf or .stl)"
+
+
 def _body_args(p):
     p.add_argument("--height", type=float, required=True, help="cm")
     p.add_argument("--bust", type=float, required=True, help="cm")
@@ -71,11 +75,19 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True)
 
     p = sub.add_parser("clean-scan", help="remove duplicates, mannequin parts, fragments")
-    p.add_argument("--scan", required=True, help="scan directory (scan.ply, meta.yaml)")
+    p.add_argument(
+        "--scan",
+        required=True,
+        help=SCAN_DIR_HELP,
+    )
     p.add_argument("--out", required=True, help="writes clean.ply and clean.json")
 
     p = sub.add_parser("register-scan", help="clean, then scan -> template frame and unit (cm)")
-    p.add_argument("--scan", required=True, help="scan directory (scan.ply, meta.yaml)")
+    p.add_argument(
+        "--scan",
+        required=True,
+        help=SCAN_DIR_HELP,
+    )
     p.add_argument("--template", default="raw_scans/template")
     p.add_argument("--out", required=True, help="writes clean.ply/.json and registered.ply, register.json")
 
@@ -89,7 +101,7 @@ def main(argv=None) -> int:
     p.add_argument("--out", required=True, help="writes corresponded.ply and correspond.json")
 
     p = sub.add_parser("process-scan", help="clean, register and correspond one scan directory")
-    p.add_argument("--scan", required=True, help=f"scan directory (scan.ply, meta.yaml); {sized}")
+    p.add_argument("--scan", required=True, help=f"scan directory (meta.yaml and its mesh); {sized}")
     p.add_argument("--template", default="raw_scans/template")
     p.add_argument(
         "--config", help=f"config.yaml whose sizing:, clean:, register: and correspond: are used ({defaults})"

@@ -27,7 +27,8 @@ def load_manifest(path) -> list[dict]:
 
     Each row is checked against ``manifest.schema.yaml``; the ids are unique,
     exactly one row has role ``base``, and every row's scan directory
-    ``<manifest dir>/<id>/`` holds ``scan.ply`` and ``meta.yaml``.
+    ``<manifest dir>/<id>/`` holds a valid ``meta.yaml`` and one mesh
+    (:func:`scan_mesh_path`).
 
     Parameters
     ----------
@@ -84,14 +85,117 @@ def load_manifest(path) -> list[dict]:
     if bases != 1:
         raise ManifestError(f"{path}: field 'role': expected exactly one 'base' row, found {bases}")
     for i, rec in zip(lines, out, strict=True):  # each row's scan: <manifest dir>/<id>/
-        scan_dir = path.parent / rec["id"]
-        missing = [n for n in ("scan.ply", "meta.yaml") if not (scan_dir / n).is_file()]
-        if missing:
-            raise ManifestError(
-                f"{path}: row {i} (id {rec['id']}), field 'id': {', '.join(missing)} missing; "
-                f"expected {scan_dir}/scan.ply and {scan_dir}/meta.yaml"
-            )
+        try:
+            scan_mesh_path(path.parent / rec["id"])
+        except ManifestError as exc:
+            raise ManifestError(f"{path}: row {i} (id {rec['id']}), field 'id': {exc}") from None
     return out
+
+
+#: The mesh file names a scan directory may hold (one of them), in the order looked for.
+MESH_FILES = tuple(f"scan.{ext}" for ext in ("ply", "obj", "glb", "gltf", "stl"))
+
+
+def load_meta(scan_dir) -> dict:
+    """A scan directory's ``meta.yaml``, validated against ``meta.schema.yaml``.
+
+    Parameters
+    ----------
+    scan_dir : str or path-like
+
+    Returns
+    -------
+    dict
+        The parsed fields: ``units`` (``"mm"``, ``"cm"``, ``"m"``), ``up`` (one of
+        ``+x -x +y -y +z -z``), ``file``, ``dress_form``, ``body_cm`` (cm) and
+        the free-form ``scanner``, ``notes``, ``id``, ``generator_version``; each
+        optional.
+
+    Raises
+    ------
+    ManifestError
+        Naming the file and the field: a missing directory or meta.yaml, invalid
+        YAML, no mapping, an unknown (e.g. misspelt) field, a wrong type or an
+        impossible value.
+    """
+    if not Path(scan_dir).is_dir():
+        meshes = " or ".join(MESH_FILES)
+        raise ManifestError(
+            f"{scan_dir}: scan directory not found (expected meta.yaml and a mesh, {meshes}, in it)"
+        )
+    path = Path(scan_dir) / "meta.yaml"
+    if not path.is_file():
+        raise ManifestError(f"{path}: meta.yaml not found")
+    try:
+        meta = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        raise ManifestError(f"{path}: not valid YAML: {_yaml_problem(exc)}") from None
+    if not isinstance(meta, dict):
+        raise ManifestError(f"{path}: expected a mapping of fields such as 'units' (mm, cm or m)")
+    schema = _schema("meta")
+    for key in meta:
+        if key not in schema["properties"]:
+            raise ManifestError(
+                f"{path}: field {key!r}: unknown; expected some of {sorted(schema['properties'])}"
+            )
+    validator = jsonschema.Draft202012Validator(schema)
+    err = next(iter(sorted(validator.iter_errors(meta), key=lambda e: [str(p) for p in e.path])), None)
+    if err is not None:
+        field = ".".join(str(p) for p in err.path) or "(top level)"
+        raise ManifestError(f"{path}: field '{field}': {_expected(err)}")
+    return meta
+
+
+def _expected(err) -> str:
+    """A schema violation said as what was expected and what was found."""
+    if err.validator == "type":
+        what = {"number": "a number", "string": "a string", "object": "a mapping", "integer": "an integer"}
+        unit = " of cm" if err.schema.get("type") == "number" and "body_cm" in err.path else ""
+        return f"expected {what.get(err.validator_value, err.validator_value)}{unit}, got {err.instance!r}"
+    if err.validator == "enum":
+        return f"expected one of {', '.join(repr(v) for v in err.validator_value)}, got {err.instance!r}"
+    return err.message
+
+
+def scan_mesh_path(scan_dir, meta: dict | None = None) -> Path:
+    """The mesh file of a scan directory: ``meta.yaml``'s ``file``, else its one
+    ``scan.<ply|obj|glb|gltf|stl>``.
+
+    Parameters
+    ----------
+    scan_dir : str or path-like
+    meta : dict, optional
+        The directory's meta.yaml, when already loaded (:func:`load_meta`).
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ManifestError
+        Naming the directory: no mesh (listing the names looked for), several,
+        or a ``file`` that is not there.
+    """
+    scan_dir = Path(scan_dir)
+    meta = load_meta(scan_dir) if meta is None else meta
+    if meta.get("file"):
+        mesh = scan_dir / meta["file"]
+        if not mesh.is_file():
+            raise ManifestError(f"{scan_dir / 'meta.yaml'}: field 'file': {mesh} not found")
+        return mesh
+    found = [scan_dir / n for n in MESH_FILES if (scan_dir / n).is_file()]
+    if not found:
+        raise ManifestError(
+            f"{scan_dir}: no scan mesh; expected one of {', '.join(MESH_FILES)}, "
+            "or meta.yaml's 'file:' naming it"
+        )
+    if len(found) > 1:
+        raise ManifestError(
+            f"{scan_dir}: several scan meshes ({', '.join(p.name for p in found)}); "
+            "name the one to use in meta.yaml's 'file:'"
+        )
+    return found[0]
 
 
 def _yaml_problem(exc) -> str:

@@ -410,6 +410,146 @@ def load_ply(ply, error=None):
     return mesh, V, F
 
 
+#: The mesh formats a scan may come in (read through trimesh).
+MESH_SUFFIXES = (".ply", ".obj", ".glb", ".gltf", ".stl")
+
+
+def load_mesh(path, error=None):
+    """A scan's mesh in any of :data:`MESH_SUFFIXES`, with its colours, checked.
+
+    Loaded with ``process=False``; a glTF scene is flattened with its node
+    transforms. Colours come from the vertex colours, else from the base colour
+    texture (OBJ ``map_Kd``, glTF ``baseColorTexture``) sampled at each vertex's
+    texture coordinate. Vertices at the same position (an OBJ or glTF split
+    along its texture seams, an STL's triangle soup) are welded into one, in
+    the order they first appear, so a file without such duplicates keeps its
+    vertex order; faces left with a repeated vertex are dropped.
+
+    Parameters
+    ----------
+    path : str or path-like
+    error : type, optional
+        The :class:`~kimono_pipeline.errors.InputError` subclass to raise
+        (default :class:`~kimono_pipeline.errors.ManifestError`).
+
+    Returns
+    -------
+    V : (n, 3) float64
+        Vertices, in the file's unit.
+    F : (m, 3) int64
+        Triangles.
+    colors : (n, 3) uint8 or None
+        RGB per vertex, or None when the file has neither vertex colours nor a
+        texture.
+
+    Raises
+    ------
+    InputError
+        (``error``) naming the file: missing, of another format, unreadable,
+        empty, or with NaN or infinite coordinates.
+    """
+    import trimesh  # noqa: PLC0415
+
+    error = error or ManifestError
+    path = Path(path)
+    if not path.is_file():
+        raise error(f"{path}: file not found")
+    if path.suffix.lower() not in MESH_SUFFIXES:
+        raise error(f"{path}: expected a mesh file ({', '.join(MESH_SUFFIXES)}), got {path.suffix!r}")
+    kind = path.suffix.lower().lstrip(".").upper()
+    try:
+        mesh = trimesh.load(path, process=False, force="mesh")
+    except Exception as exc:  # trimesh raises many types on broken files
+        why = " ".join(str(exc).split())
+        raise error(f"{path}: cannot read {kind} ({why}); expected a complete {kind} mesh") from None
+    if not isinstance(mesh, trimesh.Trimesh):
+        raise error(f"{path}: no triangle mesh in the {kind} file")
+    V = np.asarray(mesh.vertices, float)
+    F = np.asarray(mesh.faces, np.int64).reshape(-1, 3)
+    if len(V) == 0 or len(F) == 0:
+        raise error(f"{path}: empty or truncated mesh (no vertices or faces)")
+    if not np.isfinite(V).all():
+        raise error(f"{path}: vertex coordinates contain NaN or infinity")
+    colors = _mesh_colors(mesh)
+    return weld_vertices(V, F, colors)
+
+
+def _mesh_colors(mesh) -> np.ndarray | None:
+    """(n, 3) uint8 vertex colours of a trimesh mesh: its own, or its texture's."""
+    visual = mesh.visual
+    if getattr(visual, "kind", None) == "vertex":
+        return np.asarray(visual.vertex_colors)[:, :3].astype(np.uint8)
+    if getattr(visual, "kind", None) != "texture" or visual.uv is None:
+        return None
+    material = visual.material
+    image = getattr(material, "baseColorTexture", None) or getattr(material, "image", None)
+    if image is None:
+        return None
+    return sample_texture(np.asarray(image.convert("RGB")), np.asarray(visual.uv, float))
+
+
+def sample_texture(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
+    """Bilinear colours of an image at texture coordinates, as OpenGL samples them.
+
+    ``(0, 0)`` is the image's bottom-left corner and ``(1, 1)`` its top-right;
+    texel ``(i, j)`` (row, column) has its centre at ``((j + 0.5) / w,
+    1 - (i + 0.5) / h)``; coordinates repeat outside [0, 1].
+
+    Parameters
+    ----------
+    image : (h, w, 3) uint8
+    uv : (n, 2) float
+
+    Returns
+    -------
+    (n, 3) uint8
+    """
+    h, w = image.shape[:2]
+    x = np.asarray(uv[:, 0], float) * w - 0.5
+    y = (1.0 - np.asarray(uv[:, 1], float)) * h - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+    x0, y0 = x0.astype(np.int64), y0.astype(np.int64)
+    img = image.astype(np.float64)
+
+    def at(yy, xx):
+        return img[np.mod(yy, h), np.mod(xx, w)]
+
+    top = at(y0, x0) * (1 - fx) + at(y0, x0 + 1) * fx
+    bottom = at(y0 + 1, x0) * (1 - fx) + at(y0 + 1, x0 + 1) * fx
+    return np.clip(np.rint(top * (1 - fy) + bottom * fy), 0, 255).astype(np.uint8)
+
+
+def weld_vertices(V, F, colors=None):
+    """Merge vertices of equal coordinates, keeping the order of first appearance.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+    F : (m, 3) int
+    colors : (n, k) array, optional
+        Per-vertex values; a welded vertex keeps its first copy's.
+
+    Returns
+    -------
+    V : (n', 3) float
+        ``V`` itself when no two vertices are equal.
+    F : (m', 3) int64
+        Faces renumbered; those left with a repeated vertex dropped.
+    colors : (n', k) array or None
+    """
+    _, first, inverse = np.unique(V, axis=0, return_index=True, return_inverse=True)
+    if len(first) == len(V):
+        return V, F, colors
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    keep = first[order]
+    F = rank[inverse.ravel()][F]
+    F = F[(F[:, 0] != F[:, 1]) & (F[:, 1] != F[:, 2]) & (F[:, 2] != F[:, 0])]
+    return V[keep], F, (None if colors is None else colors[keep])
+
+
 def png_bytes(image: np.ndarray, *, px_per_cm: float | None = None) -> bytes:
     """A PNG (8-bit RGB) of an image.
 

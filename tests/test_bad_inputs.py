@@ -151,7 +151,7 @@ def scan_in_mm_meta_says_m(tmp, _):
 def meta_unit_unknown(tmp, _):
     d = _scan(tmp, meta=lambda m: m.replace('units: "mm"', 'units: "inch"'))
     return _stage(
-        "clean-scan", d, tmp, f"{d}/meta.yaml: field 'units': expected 'mm', 'cm' or 'm', got 'inch'"
+        "clean-scan", d, tmp, f"{d}/meta.yaml: field 'units': expected one of 'mm', 'cm', 'm', got 'inch'"
     )
 
 
@@ -192,7 +192,9 @@ def meta_body_beyond_the_bolt(tmp, _):
 
 def scan_directory_missing(tmp, _):
     d = tmp / "no_such_scan"
-    return _stage("process-scan", d, tmp, f"{d}: scan directory not found", "scan.ply and meta.yaml")
+    return _stage(
+        "process-scan", d, tmp, f"{d}: scan directory not found", "meta.yaml and a mesh, scan.ply or"
+    )
 
 
 # -------------------------------------------------------- body measurements
@@ -287,8 +289,8 @@ def manifest_row_files_missing(tmp, _):
         if sid != "S_7AR":
             (tmp / sid).symlink_to(RAW / sid, target_is_directory=True)
     b = _validate(manifest=tmp / "manifest.tsv")
-    b.expect = [f"{tmp}/manifest.tsv: row 4 (id S_7AR), field 'id': scan.ply, meta.yaml missing",
-                f"expected {tmp}/S_7AR/scan.ply"]  # fmt: skip
+    b.expect = [f"{tmp}/manifest.tsv: row 4 (id S_7AR), field 'id': {tmp}/S_7AR: scan directory not found",
+                "expected meta.yaml and a mesh, scan.ply or scan.obj"]  # fmt: skip
     return b
 
 

@@ -5,11 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from ..config import _yaml_problem
+from ..config import load_meta, scan_mesh_path
 from ..errors import ManifestError, RegistrationError
-from ..io import load_ply
+from ..io import load_mesh
 from ..tailoring.sizing import MEASUREMENTS
 
 #: cm per file unit, for each unit meta.yaml may name.
@@ -46,41 +45,6 @@ def detect_unit(V: np.ndarray) -> str:
         f"scan diagonal {diag:g} (file units) is no garment in mm, cm or m "
         f"(expected {DIAGONAL_CM[0]:g}-{DIAGONAL_CM[1]:g} cm)"
     )
-
-
-def load_meta(scan_dir) -> dict:
-    """meta.yaml of a scan directory, checked for the fields the pipeline reads.
-
-    Parameters
-    ----------
-    scan_dir : str or path-like
-
-    Returns
-    -------
-    dict
-        The parsed meta.yaml; ``units``, when given, is ``"mm"``, ``"cm"`` or ``"m"``.
-
-    Raises
-    ------
-    ManifestError
-        Naming the file: a missing directory or meta.yaml, invalid YAML, no
-        mapping, or a bad ``units``.
-    """
-    if not Path(scan_dir).is_dir():
-        raise ManifestError(f"{scan_dir}: scan directory not found (expected scan.ply and meta.yaml in it)")
-    path = Path(scan_dir) / "meta.yaml"
-    if not path.is_file():
-        raise ManifestError(f"{path}: meta.yaml not found")
-    try:
-        meta = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as exc:
-        raise ManifestError(f"{path}: not valid YAML: {_yaml_problem(exc)}") from None
-    if not isinstance(meta, dict):
-        raise ManifestError(f"{path}: expected a mapping of fields such as 'units' (mm, cm or m)")
-    units = meta.get("units")
-    if units is not None and units not in ("mm", "cm", "m"):
-        raise ManifestError(f"{path}: field 'units': expected 'mm', 'cm' or 'm', got {units!r}")
-    return meta
 
 
 def meta_body(scan_dir) -> dict | None:
@@ -170,10 +134,11 @@ def load_scan(scan_dir, ply=None):
     Parameters
     ----------
     scan_dir : str or path-like
-        Holds ``meta.yaml`` and (unless ``ply`` is given) ``scan.ply``.
+        Holds ``meta.yaml`` and the scan's mesh (:func:`~kimono_pipeline.config.scan_mesh_path`:
+        ``scan.<ply|obj|glb|gltf|stl>`` or the one meta.yaml's ``file`` names).
     ply : str or path-like, optional
-        A mesh read instead of ``scan_dir/scan.ply`` (e.g. the cleaned scan), in
-        the unit of ``scan_dir/meta.yaml``.
+        A mesh read instead (e.g. the cleaned scan), in the unit of
+        ``scan_dir/meta.yaml``.
 
     Returns
     -------
@@ -181,23 +146,21 @@ def load_scan(scan_dir, ply=None):
         Vertices, in the file's unit.
     F : (m, 3) int64
     colors : (n, 3) uint8 or None
-        RGB per vertex, when the PLY has vertex colours.
+        RGB per vertex: the file's vertex colours, or its texture sampled at the
+        vertices (:func:`~kimono_pipeline.io.load_mesh`).
     meta : dict
         The scan's meta.yaml.
 
     Raises
     ------
     ManifestError
-        Naming the file for a missing, empty, truncated or non-finite scan, or
-        one whose size does not fit the unit of its meta.yaml.
+        Naming the file for a missing, unreadable, empty, truncated or
+        non-finite scan, or one whose size does not fit the unit of its meta.yaml.
     """
 
     scan_dir = Path(scan_dir)
     meta = load_meta(scan_dir)
-    ply = Path(ply) if ply is not None else scan_dir / "scan.ply"
-    mesh, V, F = load_ply(ply)
+    mesh = Path(ply) if ply is not None else scan_mesh_path(scan_dir, meta)
+    V, F, colors = load_mesh(mesh)
     check_units(V, meta, scan_dir / "meta.yaml")
-    colors = None
-    if getattr(mesh.visual, "kind", None) == "vertex":
-        colors = np.asarray(mesh.visual.vertex_colors)[:, :3]
     return V, F, colors, meta

@@ -16,10 +16,10 @@ centimetres.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
+from ..config import scan_mesh_path
 from ..errors import RegistrationError
 from ..io import load_template, round_floats, write_json, write_ply
 from .files import UNIT_TO_CM, detect_unit, load_scan
@@ -210,7 +210,7 @@ def run(scan_dir, template_dir, out_ply, out_json, *, ply=None, **settings) -> d
         r = register(V, meta.get("units"), TV, TF, settings=RegisterSettings(**settings))
     except RegistrationError as exc:
         cleaned = f" (cleaned: {ply})" if ply is not None else ""
-        raise RegistrationError(f"{Path(scan_dir) / 'scan.ply'}{cleaned}: {exc}") from None
+        raise RegistrationError(f"{scan_mesh_path(scan_dir, meta)}{cleaned}: {exc}") from None
     # rounded: open3d's parallel sums differ in the last bits from run to run
     M = np.round(r["matrix"], 9)
     Vt = V @ M[:3, :3].T + M[:3, 3]

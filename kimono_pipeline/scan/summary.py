@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from ..config import load_manifest
+from ..config import load_manifest, scan_mesh_path
 from ..io import write_json, write_text
 from .files import UNIT_TO_CM, detect_unit, load_scan
 
@@ -60,7 +60,7 @@ def summarize_scan(V: np.ndarray, F: np.ndarray, unit: str) -> dict:
 
 
 def run(scan_dir, out_json) -> dict:
-    """Summarise ``scan_dir`` (scan.ply + meta.yaml) into ``out_json``.
+    """Summarise ``scan_dir`` (its mesh + meta.yaml) into ``out_json``.
 
     Parameters
     ----------
@@ -72,7 +72,7 @@ def run(scan_dir, out_json) -> dict:
     dict
         ``id`` (meta.yaml's, else the directory name), ``unit_in`` (meta.yaml's
         ``units``, else told from the size), the figures of
-        :func:`summarize_scan` and ``sha256`` of scan.ply.
+        :func:`summarize_scan` and ``sha256`` of the mesh file.
 
     Raises
     ------
@@ -83,11 +83,11 @@ def run(scan_dir, out_json) -> dict:
     """
     scan_dir = Path(scan_dir)
     V, F, _, meta = load_scan(scan_dir)
-    ply = scan_dir / "scan.ply"
+    mesh = scan_mesh_path(scan_dir, meta)
 
     unit = meta.get("units") or detect_unit(V)  # as registration reads it
     summary = {"id": meta.get("id", scan_dir.name), "unit_in": unit, **summarize_scan(V, F, unit)}
-    summary["sha256"] = hashlib.sha256(ply.read_bytes()).hexdigest()
+    summary["sha256"] = hashlib.sha256(mesh.read_bytes()).hexdigest()
     write_json(out_json, summary)
     return summary
 

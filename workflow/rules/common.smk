@@ -6,7 +6,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(workflow.basedir)))
 
-from kimono_pipeline.config import NUMERIC as BODY_FIELDS, validate_config, load_manifest  # noqa: E402
+from kimono_pipeline.config import NUMERIC as BODY_FIELDS, validate_config, load_manifest, scan_mesh_path  # noqa: E402
 from kimono_pipeline.report import figure_jsons  # noqa: E402
 from kimono_pipeline.tailoring.sizing import sizing_options  # noqa: E402
 
@@ -80,7 +80,7 @@ wildcard_constraints:
 
 def scan_files(wildcards):
     return {
-        "ply": f"{RAW}/{wildcards.scan}/scan.ply",
+        "ply": str(scan_mesh_path(f"{RAW}/{wildcards.scan}")),
         "meta": f"{RAW}/{wildcards.scan}/meta.yaml",
     }
 
