@@ -6,8 +6,9 @@ A kimono is sewn from straight pieces of a bolt that barely stretches along its
 warp or weft, so on the real garment one centimetre of the bolt is one
 centimetre of cloth in every direction. The fitted mesh is a blend of scanned
 shapes and the corrected UV follows it edge by edge; neither is a flat cloth's
-development of the other (the UV -> 3D map stretches by 3.4-9.1 % p95 on fitted
-bodies, benchmarks/texture_report.py). :class:`ClothRelaxer` alternates two
+development of the other (with the global UV correction, the UV -> 3D map
+stretches by 3.64-9.18 % p95 over the fresh bodies and the left-out scans,
+``benchmarks/figures/texture.json``). :class:`ClothRelaxer` alternates two
 as-rigid-as-possible steps (Liu et al. 2008 local/global, in both directions):
 
 1. the 3D faces toward isometries of their bolt triangles, pulled toward the
@@ -20,12 +21,13 @@ as-rigid-as-possible steps (Liu et al. 2008 local/global, in both directions):
    charts it pins, the collar's, only loosely: ``pinned_weight``; their cloth
    is pulled to the fit with ``pinned_pull``).
 
-The UV -> 3D map then stretches by 1.1-1.9 % p95 along warp and weft with
-0.6-1.0 deg of shear, and the vertex error against the garment's truth grows
-by 0.18 mm on average over the fresh bodies, 0.07 mm over the left-out scans,
-0.26 mm at most on one (benchmarks/texture_report.py, from the global UV;
-from the local method's, 1.3-2.1 %, and on some left-out scans up to 21 of its
-flipped triangles stay flipped).
+Relaxed from the global UV, the UV -> 3D map stretches by 1.09-1.90 % p95
+along warp and weft with 0.60-0.94 deg p95 of shear, and the mean vertex error
+against the garment's truth grows by 0.19 mm over the fresh bodies, 0.08 mm
+over the left-out scans, 0.30 mm at most on one body (M_wide, left out).
+Relaxed from the local method's UV it stretches by 1.17-2.17 % p95, and on one
+left-out scan (S_narrow) 12 flipped triangles stay flipped
+(``benchmarks/figures/texture.json``, made by ``benchmarks/texture_report.py``).
 
 Both system matrices are those of the library's base shape and base UV, so
 they are factorised once per library; each face's rest shape enters through
@@ -51,8 +53,9 @@ _HAT = np.array([[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]])
 #: The settings of :class:`ClothRelaxer` (config.yaml ``texture.cloth``, beside ``enabled``).
 SETTINGS = ("pull", "pinned_pull", "rounds", "iterations", "pinned_weight")
 #: The three systems are symmetric positive definite: no pivoting keeps the
-#: minimum-degree ordering's fill (the 3D system, measured once: factor 155 -> 42
-#: ms, a 3-column solve 5.4 -> 2.5 ms).
+#: minimum-degree ordering's fill (the shipped template's 3D system, 12 732
+#: unknowns: 0.58 M nonzeros in L + U against 0.95 M with splu's defaults, COLAMD
+#: and partial pivoting; a 3-column solve in 2.2 ms against 3.2 ms, medians of 15).
 _SPD = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.0, "options": {"SymmetricMode": True}}
 #: Floor of the determinants in the closed-form polar factor (the Jacobians are unitless):
 #: it guards degenerate faces only.
@@ -134,20 +137,39 @@ class ClothRelaxer:
     ----------
     corrector : kimono_pipeline.texture.uv.UVCorrector
         Its split vertices (one per vertex and chart), anchors and fold links
-        hold the bolt UV as the UV correction holds them.
+        hold the bolt UV as the UV correction holds them; its base UV
+        (``corrector.uv0``, (m, 3, 2) float, cm) is the 3D step's rest shape.
     V_base : (n, 3) float
-        The library's base shape, cm.
+        The library's base shape, cm (the UV step's rest shape).
     pull : float
-        Weight (per cm² of cloth) of the pull toward the fitted shape; toward 0
-        the cloth finds its own shape, large keeps the fit.
+        Weight (per cm² of cloth) of the pull toward the fitted shape, > 0;
+        toward 0 the cloth finds its own shape, large keeps the fit.
     pinned_pull : float
-        The same on the faces of the charts the corrector pins (the collar).
+        The same on the faces of the charts the corrector pins (the collar), >= 0.
     rounds, iterations : int
-        Alternations of the 3D and the UV step, and local/global iterations per step.
+        Alternations of the 3D and the UV step, and local/global iterations per
+        step, each >= 1.
     pinned_weight : float
         Weight per split vertex that holds a chart the corrector pins
         (``corrector.pinned``) at its place in the body's layout, beside its
-        anchor line.
+        anchor line, >= 0.
+
+    Attributes
+    ----------
+    F : (m, 3) int
+        The library's faces.
+    mass : (n,) float
+        Pull weight times each vertex's share of the base bolt area (a third of
+        each face around it, cm²).
+    wu, wv : (k,) float
+        Weights that hold each split vertex's u (weft) and v (warp) on its
+        target in the body's layout (0 where free).
+
+    Raises
+    ------
+    TextureError
+        When a weight or count is out of its range above (the message names
+        the ``texture.cloth`` setting).
     """
 
     def __init__(
@@ -206,9 +228,9 @@ class ClothRelaxer:
         self._w_fold = W_FOLD
         # the collar's charts, which the UV correction moves whole (its band folded
         # round the neck is no flat development of the template), hold their layout
-        # only loosely, and their cloth is pulled to the fit 10x less: held and
-        # pulled as the others, they kept the collar 2-4 % stretched along its
-        # length (short_wide, left out: 2.19 % p95; 1.92 % now)
+        # only loosely (pinned_weight) and their cloth is pulled to the fit with
+        # pinned_pull, so that the relaxation can take the collar's stretch out
+        # along its length
         self.wu, self.wv = c.wu.copy(), c.wv.copy()
         for ch, (line, _, _) in enumerate(c.anchors):
             if c.pinned[ch]:
@@ -278,6 +300,11 @@ class ClothRelaxer:
             Relaxed vertices, cm.
         uv : (m, 3, 2) float
             Relaxed bolt UV per face corner, cm.
+
+        Raises
+        ------
+        LayoutError
+            When the body's pieces do not fit on the bolt (its cutting layout).
         """
         c = self.corrector
         V = np.asarray(V, dtype=np.float64)
@@ -294,12 +321,47 @@ class ClothRelaxer:
         for r in range(self.rounds):
             X = self._step_3d(X, V, u[c.Fs])
             if hold is not None and r == self.rounds - 1:
-                X = hold(X)  # once: every round gained <= 0.09 % p95 for 8 ms a round
+                X = hold(X)  # once: holding after every round gains little for its time
             u = self._step_uv(u, X, anchor)
         return X, u[c.Fs]
 
 
 def relax_cloth(corrector, V_base, V, uv_corners, dims, *, hold=None, **settings):
-    """One-call :meth:`ClothRelaxer.relax` (builds the relaxer; use the class for
-    many bodies). ``settings``: those of :class:`ClothRelaxer`."""
+    """Relax one fitted kimono and its UV toward cloth: :meth:`ClothRelaxer.relax` in one call.
+
+    Builds (and factorises) the relaxer every call; for many bodies make one
+    :class:`ClothRelaxer` and call its :meth:`~ClothRelaxer.relax`.
+
+    Parameters
+    ----------
+    corrector : kimono_pipeline.texture.uv.UVCorrector
+        The library's UV corrector.
+    V_base : (n, 3) float
+        The library's base shape, cm.
+    V : (n, 3) float
+        Fitted vertices, cm.
+    uv_corners : (m, 3, 2) float
+        Corrected bolt UV per face corner, cm.
+    dims : dict
+        The body's tailoring dimensions (cm).
+    hold : callable, optional
+        ``(n, 3) -> (n, 3)``, as in :meth:`ClothRelaxer.relax`.
+    **settings
+        ``pull``, ``pinned_pull``, ``rounds``, ``iterations`` and
+        ``pinned_weight`` of :class:`ClothRelaxer` (:data:`SETTINGS`), all required.
+
+    Returns
+    -------
+    X : (n, 3) float
+        Relaxed vertices, cm.
+    uv : (m, 3, 2) float
+        Relaxed bolt UV per face corner, cm.
+
+    Raises
+    ------
+    TextureError
+        When a setting is out of range.
+    LayoutError
+        When the body's pieces do not fit on the bolt.
+    """
     return ClothRelaxer(corrector, V_base, **settings).relax(V, uv_corners, dims, hold=hold)
