@@ -1,4 +1,4 @@
-"""Bolt prints at physical scale: colour as a function of bolt UV (cm).
+"""Bolt prints at physical scale: colour as a function of bolt UV (cm; u across the bolt, v along it).
 
 The scanner samples :func:`bolt_color` to colour scan vertices; the texture
 stage renders the same prints to PNG."""
@@ -18,6 +18,7 @@ ASANOHA_CM = 3.0
 #: Half-width of the asanoha lines, cm.
 ASANOHA_LINE_CM = 0.1
 
+#: The prints :func:`bolt_color` knows.
 PATTERNS = ("check", "yagasuri", "asanoha", "seigaiha")
 
 #: One exact repeat of each pattern, (weft, warp) cm: an image of it, tiled,
@@ -31,13 +32,30 @@ TILE_CM = {
 
 
 def bolt_color(uv: np.ndarray, pattern: str = "yagasuri") -> np.ndarray:
-    """RGB in [0, 1] ((n, 3) float) of the bolt at ``uv`` ((n, 2) float, cm).
+    """The colour of a bolt print at bolt UV points.
 
     ``"check"``: a two-colour check of :data:`CHECK_CM` cm squares.
     ``"yagasuri"``: arrow-feather stripes, 6 cm wide columns, 8 cm repeat,
     alternating direction, on a cream ground (a traditional repeat).
     ``"asanoha"``: hemp-leaf stars on a :data:`ASANOHA_CM` triangle lattice.
     ``"seigaiha"``: waves of :data:`SEIGAIHA_CM` cm radius.
+
+    Parameters
+    ----------
+    uv : (n, 2) float
+        Bolt UV, cm.
+    pattern : str
+        One of :data:`PATTERNS`.
+
+    Returns
+    -------
+    (n, 3) float
+        RGB in [0, 1].
+
+    Raises
+    ------
+    TextureError
+        When ``pattern`` is not one of :data:`PATTERNS`.
     """
     uv = np.asarray(uv, dtype=float)
     u, v = uv[:, 0], uv[:, 1]
@@ -126,11 +144,31 @@ def _seigaiha(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 def bolt_image(pattern: str, *, width_cm: float, length_cm: float, px_per_cm: float) -> np.ndarray:
-    """(h, w, 3) uint8 image of ``width_cm`` x ``length_cm`` of the bolt, u across, v up.
+    """An image of a ``width_cm`` x ``length_cm`` piece of the bolt from its origin, u across, v up.
 
     Row 0 is the top of the image, at ``v = length_cm`` (images run top-down,
     the bolt's v runs up), so UV in bolt cm / (width, length) maps onto it as
-    glTF and OBJ texture coordinates expect (v = 0 at the bottom).
+    glTF and OBJ texture coordinates expect (v = 0 at the bottom). Each pixel
+    takes the print's colour at its centre.
+
+    Parameters
+    ----------
+    pattern : str
+        One of :data:`PATTERNS`.
+    width_cm, length_cm : float
+        The piece's extent across (u) and along (v) the bolt, cm.
+    px_per_cm : float
+        Image scale.
+
+    Returns
+    -------
+    (h, w, 3) uint8
+        ``h = round(length_cm * px_per_cm)``, ``w = round(width_cm * px_per_cm)``.
+
+    Raises
+    ------
+    TextureError
+        When ``pattern`` is not one of :data:`PATTERNS`.
     """
     w, h = int(round(width_cm * px_per_cm)), int(round(length_cm * px_per_cm))
     u = (np.arange(w) + 0.5) / px_per_cm

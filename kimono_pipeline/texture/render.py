@@ -21,6 +21,7 @@ from .prints import bolt_color
 
 #: Light direction (toward the light), view space: from the upper front left.
 LIGHT = np.array([-0.35, 0.45, 0.82])
+#: Share of the shading that does not depend on the light (Lambert adds the rest).
 AMBIENT = 0.35
 #: Scale of the bolt layout images, px per cm.
 LAYOUT_PX = 3.0
@@ -76,10 +77,9 @@ def _downsample(img: np.ndarray, k: int) -> np.ndarray:
 def render_all(V, F, uv_sets: dict, patterns, *, view: str = "front", px_per_cm: float = 4.0) -> dict:
     """Orthographic renders of one view for every UV set and pattern.
 
-    Returns ``{(uv name, pattern): (h, w, 3) uint8}``.
-
     The mesh is rasterised once (the pixels' faces and barycentrics do not
-    depend on the UV); each image then looks up its print.
+    depend on the UV); each image then looks up its print, averaged over
+    :data:`SUPERSAMPLE` x :data:`SUPERSAMPLE` samples per pixel.
 
     Parameters
     ----------
@@ -91,8 +91,22 @@ def render_all(V, F, uv_sets: dict, patterns, *, view: str = "front", px_per_cm:
     patterns : sequence of str
         Names in :data:`kimono_pipeline.texture.prints.PATTERNS`.
     view : {"front", "back"}
+        Seen from +Z (the wearer's front) or from -Z.
     px_per_cm : float
         Image scale (the motifs show at this many pixels per cm).
+
+    Returns
+    -------
+    dict
+        ``{(uv name, pattern): (h, w, 3) uint8}``: the mesh's extent in x and y
+        and a 2 cm margin on every side, at ``px_per_cm``, on a near-white ground.
+
+    Raises
+    ------
+    ValueError
+        When ``view`` is neither ``"front"`` nor ``"back"``.
+    TextureError
+        When a pattern is not one of the prints.
     """
     V = np.asarray(V, dtype=np.float64)
     F = np.asarray(F, dtype=np.int64)
@@ -125,14 +139,65 @@ def render_all(V, F, uv_sets: dict, patterns, *, view: str = "front", px_per_cm:
 
 
 def render(V, F, uv_corners, pattern: str, *, view: str = "front", px_per_cm: float = 4.0) -> np.ndarray:
-    """(h, w, 3) uint8 render of one UV set with one pattern (see :func:`render_all`)."""
+    """Orthographic render of one UV set with one pattern (:func:`render_all` of one image).
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, cm, template frame.
+    F : (m, 3) int
+    uv_corners : (m, 3, 2) float
+        Bolt UV per face corner, cm.
+    pattern : str
+        One of :data:`kimono_pipeline.texture.prints.PATTERNS`.
+    view : {"front", "back"}
+    px_per_cm : float
+        Image scale.
+
+    Returns
+    -------
+    (h, w, 3) uint8
+
+    Raises
+    ------
+    ValueError
+        When ``view`` is neither ``"front"`` nor ``"back"``.
+    TextureError
+        When ``pattern`` is not one of the prints.
+    """
     return render_all(V, F, {"uv": uv_corners}, [pattern], view=view, px_per_cm=px_per_cm)[("uv", pattern)]
 
 
 def bolt_layout(F, uv_corners, patterns, *, bolt_width: float, length: float, px_per_cm: float = 3.0) -> dict:
-    """``{pattern: (h, w, 3) uint8}``: the bolt (u across, v up the image) with the
-    cloth each face shows printed and the rest of the bolt (seam allowances, the
-    cloth folded out of sight) faded. One raster for all patterns."""
+    """Images of the bolt with the cloth each face shows printed and the rest faded.
+
+    The rest of the bolt is what no face shows: seam allowances, the cloth
+    folded out of sight. One raster serves all patterns.
+
+    Parameters
+    ----------
+    F : (m, 3) int
+        The faces (only their number is read: each face is drawn from its own corners).
+    uv_corners : (m, 3, 2) float
+        Bolt UV per face corner, cm.
+    patterns : sequence of str
+        Names in :data:`kimono_pipeline.texture.prints.PATTERNS`.
+    bolt_width, length : float
+        The extent drawn across (u) and along (v) the bolt from its origin, cm.
+    px_per_cm : float
+        Image scale.
+
+    Returns
+    -------
+    dict
+        ``{pattern: (h, w, 3) uint8}``, u across the image and v up it:
+        ``h = ceil(length * px_per_cm)``, ``w = ceil(bolt_width * px_per_cm)``.
+
+    Raises
+    ------
+    TextureError
+        When a pattern is not one of the prints.
+    """
     F = np.asarray(F)
     uv = np.asarray(uv_corners, dtype=np.float64)
     width, height = int(np.ceil(bolt_width * px_per_cm)), int(np.ceil(length * px_per_cm))
@@ -153,15 +218,49 @@ def bolt_layout(F, uv_corners, patterns, *, bolt_width: float, length: float, px
 
 
 def run(fitted_ply, uv_npy, library_npz, out_dir, *, px_per_cm: float, patterns, corrected_ply=None) -> list:
-    """Stage ``render_texture``: front and back, before (the fitted mesh, the
-    library's UV) and after (the corrected UV, on ``corrected_ply`` when the
-    texture stage relaxed the mesh toward cloth), for every pattern; and the
-    parts laid on the bolt.
+    """Stage ``render_texture``: renders before and after the texture correction, and the bolt layouts.
 
-    Writes ``<pattern>_<before|after>_<front|back>.png`` and
-    ``bolt_<pattern>_<before|after>.png`` (the bolt's length left to right) into
-    ``out_dir`` (built beside it and renamed into place, so a failure leaves no
-    half-written folder).
+    Front and back, before (the fitted mesh, the library's UV) and after (the
+    corrected UV, on ``corrected_ply`` when the texture stage relaxed the mesh
+    toward cloth), for every pattern; and the parts laid on the bolt.
+
+    Writes ``<pattern>_<before|after>_<front|back>.png`` (at ``px_per_cm``) and
+    ``bolt_<pattern>_<before|after>.png`` (at :data:`LAYOUT_PX`, the bolt's length
+    left to right) into ``out_dir``, each PNG with its scale in its pHYs chunk.
+    The folder is built beside ``out_dir`` and renamed into place, so a failure
+    leaves no half-written folder.
+
+    Parameters
+    ----------
+    fitted_ply : str or path-like
+        The fitted kimono (``kimono.ply`` of the fit stage), cm.
+    uv_npy : str or path-like
+        The corrected UV (``uv_corners.npy`` of the texture stage), (m, 3, 2) float, cm.
+    library_npz : str or path-like
+        The library; its ``uv_corners`` are the UV before.
+    out_dir : str or path-like
+    px_per_cm : float
+        Scale of the renders.
+    patterns : sequence of str
+        Names in :data:`kimono_pipeline.texture.prints.PATTERNS`.
+    corrected_ply : str or path-like, optional
+        The mesh the corrected UV is for (``kimono.ply`` of the texture stage);
+        default: the fitted mesh.
+
+    Returns
+    -------
+    list of str
+        The names of the files written, sorted.
+
+    Raises
+    ------
+    TextureError
+        When the UV's shape is not the library's, ``corrected_ply`` has other
+        faces than ``fitted_ply``, or a pattern is not one of the prints.
+    FitError
+        For a missing, unreadable or incomplete library.
+    ManifestError
+        For a missing or unreadable PLY.
     """
 
     lib = load_library(library_npz)

@@ -46,15 +46,65 @@ def run(
 ):
     """Stage ``correct_texture``: a fitted kimono -> corrected bolt UV, textured OBJ+MTL+PNG and glb.
 
-    Writes ``kimono.obj``, ``kimono.mtl``, ``bolt.png`` (the bolt at
-    ``texture.px_per_cm``), ``kimono.glb``, ``kimono.ply`` (the vertices written,
-    cm), ``uv_corners.npy`` ((m, 3, 2) float, bolt cm, the template's face order)
-    and ``metrics.json`` (both methods' figures; ``texture.method`` picks the
-    one written). With ``texture.cloth.enabled`` the fitted mesh and that UV are
-    then relaxed toward cloth (:mod:`kimono_pipeline.texture.cloth`), every tailoring
-    dimension held by the fit's correction (config ``parts`` and ``fit``
-    build it), and the relaxed mesh and UV are written (``metrics.json``
+    Writes ``kimono.obj``, ``kimono.mtl``, ``bolt.png`` (one repeat of the
+    print, :data:`~kimono_pipeline.texture.prints.TILE_CM`, at
+    ``texture.px_per_cm``), ``kimono.glb`` (m), ``kimono.ply`` (the vertices
+    written, cm), ``uv_corners.npy`` ((m, 3, 2) float, bolt cm, the template's
+    face order) and ``metrics.json`` (both methods' figures; ``texture.method``
+    picks the one written). With ``texture.cloth.enabled`` the fitted mesh and
+    that UV are then relaxed toward cloth (:mod:`kimono_pipeline.texture.cloth`),
+    every tailoring dimension held by the fit's correction (config ``parts`` and
+    ``fit`` build it), and the relaxed mesh and UV are written (``metrics.json``
     ``cloth``).
+
+    Parameters
+    ----------
+    fitted_ply : str or path-like
+        The fitted kimono (``kimono.ply`` of the fit stage), cm, the library's faces.
+    library_npz : str or path-like
+    template_dir : str or path-like
+        The template the library was built on.
+    body : dict
+        The body's measurements, cm (``height``, ``bust``, ``waist``, ``hip``;
+        ``yuki`` and ``neck`` optional).
+    out_dir : str or path-like
+    texture : dict
+        config.yaml ``texture``: ``method`` (one of
+        :data:`~kimono_pipeline.texture.uv.METHODS`), ``pattern`` (one of
+        :data:`~kimono_pipeline.texture.prints.PATTERNS`), ``px_per_cm`` and,
+        optionally, ``cloth`` (``enabled`` and the settings of
+        :class:`~kimono_pipeline.texture.cloth.ClothRelaxer`).
+    sizing : dict, optional
+        config.yaml ``sizing``; its ``bolt_width`` and ``formulas`` are used.
+    parts, fit : dict, optional
+        config.yaml ``parts`` and ``fit``; required with ``texture.cloth.enabled``.
+
+    Returns
+    -------
+    dict
+        What ``metrics.json`` holds: ``unit``, ``method``, ``pattern``,
+        ``ohashori_target_cm``, the UV stretch figures
+        (:func:`~kimono_pipeline.mesh.measure.grain_report` and
+        ``ohashori_jump_cm``) ``before`` (the library's UV), of ``global`` and
+        ``local`` and, relaxed, ``cloth`` (also ``moved_mean_cm``,
+        ``moved_max_cm``, ``dimension_rel_error_max``, ``from``), ``written``
+        (the method, or ``"cloth"``) and ``texture_tile_cm``; and besides ``ms``,
+        the milliseconds of each method and of the relaxation.
+
+    Raises
+    ------
+    TextureError
+        An unknown method or pattern, the relaxation enabled without ``parts``
+        and ``fit``, or a fitted PLY that is missing, unreadable or not on the
+        library's faces.
+    FitError
+        For a missing, unreadable or incomplete library.
+    InputError
+        For a missing or incomplete template.
+    SizingError
+        For a body the sizing cannot serve.
+    LayoutError
+        When the body's pieces do not fit on the bolt.
     """
 
     method, pattern = texture["method"], texture["pattern"]

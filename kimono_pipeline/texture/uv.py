@@ -1,5 +1,8 @@
 """UV correction: the bolt UV a fitted kimono implies, chart by chart, with the
-published energies; each chart placed where the body's cutting layout cuts it."""
+published energies; each chart placed where the body's cutting layout cuts it.
+
+Units: cm, for the 3D vertices and the bolt UV (u across the bolt, the weft; v
+along it, the warp)."""
 
 from __future__ import annotations
 
@@ -27,6 +30,8 @@ W_FOLD = 10.0
 PIN_CM = 0.5
 #: A chart's vertices this close to its smallest weft (cm) lie on its seam along the selvedge.
 SELVEDGE_TOL_CM = 1e-3
+#: The UV correction methods: one sparse solve of the published energies, or the
+#: published local propagation (:func:`correct`).
 METHODS = ("global", "local")
 
 
@@ -51,13 +56,17 @@ class UVCorrector:
     Parameters
     ----------
     F : (m, 3) int
+        The library's faces.
     uv_corners : (m, 3, 2) float
-        Base bolt UV, cm.
+        Base bolt UV per face corner, cm.
     piece : (m,) int
         Bolt piece per face (index into ``piece_names``).
     piece_names : sequence of str
+        The pieces' names, those of the cutting layout's rectangles
+        (:data:`kimono_pipeline.tailoring.bolt.PART_NAMES`).
     base_dims : dict
-        Tailoring dimensions the base UV was laid out for (the template's).
+        Tailoring dimensions (cm) the base UV was laid out for (the template's),
+        with ``ohashori``.
     hem_vertices : (h,) int
         Template vertices on the hem.
     fold_pairs : (p, 2) int, optional
@@ -69,6 +78,35 @@ class UVCorrector:
         correction does not reproduce from them within :data:`PIN_CM` (the
         collar band folded round the neck is not one flat development) is moved
         with its layout as a whole instead of being re-developed.
+
+    Attributes
+    ----------
+    vertex : (k,) int
+        Template vertex of every split vertex (one per vertex and chart,
+        :func:`kimono_pipeline.mesh.gltf.split_by_uv`).
+    uvv : (k, 2) float
+        Base bolt UV of every split vertex, cm.
+    Fs : (m, 3) int
+        The faces on the split vertices.
+    chart : (k,) int
+        Chart of every split vertex.
+    anchors : list of (ndarray, str, str)
+        Per chart: the split vertices of its anchor line, its piece, and where
+        the line lies on the piece's rectangle (``"middle"``, ``"start"``,
+        ``"end"`` or ``"scaled"``).
+    pinned : (c,) bool
+        Per chart: moved whole with its layout (see ``V_template``).
+    fold : (q, 2) int
+        The ohashori links: pairs of split vertices across the fold edge, on
+        the same piece, from ``fold_pairs``.
+    wu, wv : (k,) float
+        Weights that hold each split vertex's u and v on its target in the
+        body's layout (0 where free).
+
+    Raises
+    ------
+    LayoutError
+        When ``base_dims`` do not fit on the bolt.
     """
 
     def __init__(
@@ -135,10 +173,7 @@ class UVCorrector:
         self.pinned = np.zeros(len(self.anchors), dtype=bool)
         # every piece is cut with one seam a fixed allowance in from the bolt's
         # edge (背縫い, 衽付け, 袖付け; bolt.cutting_layout), so that seam lies at
-        # the same weft in every size and holds the chart's weft. Holding one
-        # vertex of the anchor line instead left the upper bodice 0.6 cm off
-        # across the bolt on tall bodies: that line starts at the neck slit,
-        # which moves with 衿肩あき.
+        # the same weft in every size and holds the chart's weft
         self.selvedge = []
         for c in range(len(self.anchors)):
             mine = np.flatnonzero(self.chart == c)
@@ -207,8 +242,24 @@ class UVCorrector:
         return int(np.asarray(piece)[np.argmax((self.Fs == split_vertex).any(axis=1))])
 
     def anchor_targets(self, dims: dict) -> np.ndarray:
-        """(k, 2) bolt UV of every split vertex, each chart moved as the body's
-        cutting layout moves its anchor line (cm)."""
+        """The bolt UV of every split vertex, each chart moved as the body's cutting layout moves it.
+
+        Parameters
+        ----------
+        dims : dict
+            The body's tailoring dimensions (cm).
+
+        Returns
+        -------
+        (k, 2) float
+            The base UV with each chart's warp (v) moved with its anchor line
+            (a ``"scaled"`` chart also scaled along its piece), cm.
+
+        Raises
+        ------
+        LayoutError
+            When ``dims`` do not fit on the bolt.
+        """
 
         lay = cutting_layout(dims)
         out = self.uvv.copy()
@@ -231,7 +282,26 @@ class UVCorrector:
         return np.linalg.norm(X[self.vertex[self.E[:, 0]]] - X[self.vertex[self.E[:, 1]]], axis=1)
 
     def correct_global(self, V: np.ndarray, dims: dict) -> np.ndarray:
-        """(m, 3, 2) corrected bolt UV (cm) for the fitted vertices ``V`` ((n, 3) cm): one sparse solve."""
+        """Corrected bolt UV for fitted vertices: one solve of the factorised published energies.
+
+        Parameters
+        ----------
+        V : (n, 3) float
+            Fitted vertices, cm.
+        dims : dict
+            The body's tailoring dimensions (cm), with ``ohashori`` (the warp's
+            jump across the fold edge).
+
+        Returns
+        -------
+        (m, 3, 2) float
+            Corrected bolt UV per face corner, cm.
+
+        Raises
+        ------
+        LayoutError
+            When ``dims`` do not fit on the bolt.
+        """
         k = len(self.vertex)
         # the gradient of w_d (x.d - l)^2 + w_r (x.n)^2 + w_n |x - d0|^2 is 2 (H x - h),
         # h = w_d l d + w_n d0: the 3D length along the base grain, pulled to the base edge
@@ -251,13 +321,36 @@ class UVCorrector:
         return uv[self.Fs]
 
     def correct_local(self, V: np.ndarray, dims: dict, edge_sets: dict, V_base: np.ndarray) -> np.ndarray:
-        """(m, 3, 2) UV by the published local propagation.
+        """Corrected bolt UV for fitted vertices by the published local propagation.
 
-        1. The vertices of every dimension's edge set move away from (or toward)
-           the set's centre in proportion to their 3D distance change from it.
+        1. On every dimension's edge set (in each chart it crosses), each
+           vertex's UV offset from the set's centre vertex is scaled by the
+           ratio of its 3D distance to that vertex on ``V`` and on ``V_base``.
         2. Outward, layer by layer, every vertex next to placed ones takes the UV
            that minimises ``w_d E_d + w_r E_r + w_n E_n`` over its edges to them.
+
         Each chart is then translated onto its anchor line of the body's layout.
+
+        Parameters
+        ----------
+        V : (n, 3) float
+            Fitted vertices, cm.
+        dims : dict
+            The body's tailoring dimensions (cm).
+        edge_sets : dict
+            Dimension name -> (e, 2) int template-vertex edges of its measuring line.
+        V_base : (n, 3) float
+            The library's base shape, cm, whose UV is the base UV.
+
+        Returns
+        -------
+        (m, 3, 2) float
+            Corrected bolt UV per face corner, cm.
+
+        Raises
+        ------
+        LayoutError
+            When ``dims`` do not fit on the bolt.
         """
         k = len(self.vertex)
         X = np.asarray(V, dtype=np.float64)
@@ -283,7 +376,7 @@ class UVCorrector:
             fwd = placed[E[:, 0]] & ~placed[E[:, 1]]
             bwd = placed[E[:, 1]] & ~placed[E[:, 0]]
             if not (fwd.any() or bwd.any()):
-                # a chart that no edge set reaches: seed it at its anchor
+                # a chart that no edge set reaches: seed it with one vertex's base UV
                 rest = np.flatnonzero(~placed)
                 first = rest[0]
                 placed[first] = True
@@ -315,7 +408,27 @@ class UVCorrector:
 
 
 def template_features(template: dict):
-    """Hem vertices and (upper fold edge, skirt vertex under it) pairs of the template."""
+    """The template's hem vertices and its ohashori fold pairs.
+
+    Parameters
+    ----------
+    template : dict
+        The template's arrays (:func:`kimono_pipeline.io.load_template`): ``V``
+        (n, 3) float cm, ``F`` (m, 3) int, ``face_part`` (m,) int, ``part_names``.
+
+    Returns
+    -------
+    hem : (h,) int
+        Template vertices on the hem.
+    pairs : (p, 2) int
+        Each vertex of the upper body's fold edge with the nearest skirt vertex.
+
+    Raises
+    ------
+    CorrespondError
+        When the template's openings cannot be named (no neckline, or not three
+        body loops).
+    """
 
     ops = template_openings(template["V"], template["F"], template["face_part"], template["part_names"])
     hem = np.unique(np.asarray(ops["hem"]))
@@ -326,7 +439,28 @@ def template_features(template: dict):
 
 
 def corrector_for(library: dict, template: dict) -> UVCorrector:
-    """The :class:`UVCorrector` of a library (its base UV) and the template it was built on."""
+    """The :class:`UVCorrector` of a library (its base UV) and the template it was built on.
+
+    Parameters
+    ----------
+    library : dict
+        The arrays of library.npz (:func:`kimono_pipeline.io.load_library`):
+        ``F``, ``uv_corners``, ``piece`` and ``piece_names`` are read.
+    template : dict
+        The template (:func:`kimono_pipeline.io.load_template`): its hem, fold
+        pairs, ``dims`` and vertices.
+
+    Returns
+    -------
+    UVCorrector
+
+    Raises
+    ------
+    CorrespondError
+        When the template's openings cannot be named.
+    LayoutError
+        When the template's dimensions do not fit on the bolt.
+    """
     hem, pairs = template_features(template)
     return UVCorrector(
         library["F"],
@@ -341,7 +475,34 @@ def corrector_for(library: dict, template: dict) -> UVCorrector:
 
 
 def correct(corrector: UVCorrector, method: str, V, dims: dict, library: dict) -> np.ndarray:
-    """(m, 3, 2) UV of ``method`` (one of :data:`METHODS`) for fitted vertices ``V`` of a library."""
+    """Corrected bolt UV of one method for fitted vertices of a library.
+
+    Parameters
+    ----------
+    corrector : UVCorrector
+        The library's (:func:`corrector_for`).
+    method : str
+        ``"global"`` (:meth:`UVCorrector.correct_global`); anything else runs
+        the local propagation (:meth:`UVCorrector.correct_local`). Callers check
+        it against :data:`METHODS`.
+    V : (n, 3) float
+        Fitted vertices, cm.
+    dims : dict
+        The body's tailoring dimensions (cm).
+    library : dict
+        The arrays of library.npz; the local method reads ``dimension_names``,
+        every ``edges__<dimension>`` and ``base_V``.
+
+    Returns
+    -------
+    (m, 3, 2) float
+        Corrected bolt UV per face corner, cm.
+
+    Raises
+    ------
+    LayoutError
+        When ``dims`` do not fit on the bolt.
+    """
     if method == "global":
         return corrector.correct_global(V, dims)
     edge_sets = {str(d): library[f"edges__{d}"] for d in library["dimension_names"]}
@@ -349,6 +510,29 @@ def correct(corrector: UVCorrector, method: str, V, dims: dict, library: dict) -
 
 
 def ohashori_jump(uv_corners, F, piece, probes: dict) -> float:
-    """The UV jump (cm) at the ohashori edge on the centre back of the left back panel."""
+    """The warp's jump across the ohashori edge, on the centre back of the left back panel.
+
+    Parameters
+    ----------
+    uv_corners : (m, 3, 2) float
+        Bolt UV per face corner, cm.
+    F : (m, 3) int
+    piece : (m,) int
+        Bolt piece per face (index into
+        :data:`kimono_pipeline.tailoring.bolt.PART_NAMES`).
+    probes : dict
+        The template's ``info["uv_probes"]``: vertex ids at the collar band's
+        bottom, on both sides of the fold edge and at the hem.
+
+    Returns
+    -------
+    float
+        The jump, cm (the body's target is mitake - kitake).
+
+    Raises
+    ------
+    ValueError
+        When a probe vertex is on no face of the left back panel.
+    """
 
     return uv_dimensions(uv_corners, F, piece, probes, PART_ID["migoro_L"], 0.0)["ohashori"]
