@@ -38,13 +38,16 @@ from ..tailoring.sizing import REQUIRED as REQUIRED_MEASUREMENTS
 from ..texture.prints import PATTERNS, TILE_CM, bolt_image
 from ..texture.uv import corrector_for
 
+#: The pages, their scripts and the vendored three.js.
 WEB = Path(__file__).with_name("web")
 #: a body's JSON is a few hundred bytes; anything much larger is refused (413)
 MAX_REQUEST_BYTES = 4096
 #: fitted kimono kept in memory (LRU), by body and nothing else
 CACHE_SIZE = 64
+#: The fields a try-on request may hold (cm), and those it must.
 BODY_KEYS = MEASUREMENTS
 REQUIRED = REQUIRED_MEASUREMENTS
+#: Scale of the bolt print tiles served at ``/api/bolt/<pattern>.png``.
 BOLT_PX_PER_CM = 40
 
 
@@ -53,9 +56,34 @@ class TryOn:
 
     Parameters
     ----------
-    library_npz : path
+    library_npz : str or path-like
+        The library; ``library.glb`` beside it is served as ``/api/library.glb``.
     config : dict
         config.yaml (``template``, ``parts``, ``fit``, ``sizing``, ``texture``).
+
+    Attributes
+    ----------
+    fitter : kimono_pipeline.fit.Fitter
+    corrector : kimono_pipeline.texture.uv.UVCorrector
+    limits : dict
+        Per body measurement (:data:`BODY_KEYS`): ``sizing`` (the sizing's
+        [lo, hi] cm), ``required`` (bool), ``accepted`` ([lo, hi] cm a request
+        may give) and, for the measurements the library was scanned for,
+        ``scanned`` ([lo, hi] cm of its shapes) and ``default`` (the base
+        shape's, cm).
+    patterns : list of str
+        The prints served (:data:`~kimono_pipeline.texture.prints.PATTERNS`).
+    tile_cm : dict
+        Pattern -> [width, length] of one repeat, cm.
+    default_pattern : str
+        config.yaml ``texture.pattern``.
+
+    Raises
+    ------
+    FitError
+        For a missing, unreadable or incomplete library.
+    InputError
+        For a missing or incomplete template.
     """
 
     def __init__(self, library_npz, config: dict):
@@ -104,7 +132,26 @@ class TryOn:
 
     # ---------------------------------------------------------------- requests
     def parse_body(self, payload) -> dict:
-        """The body of a request's JSON object (cm); :class:`RequestError` naming the field."""
+        """The body of a request's JSON object, checked field by field.
+
+        Parameters
+        ----------
+        payload : object
+            The request's decoded JSON.
+
+        Returns
+        -------
+        dict
+            Measurement name -> float, cm, for the fields given.
+
+        Raises
+        ------
+        RequestError
+            Naming the field: status 400 for a payload that is not an object, an
+            unknown field, a missing required one or a value that is not a
+            finite number; 422 for a value outside ``limits[...]["accepted"]``
+            or a waist above the hip.
+        """
         if not isinstance(payload, dict):
             raise RequestError(
                 f"expected a JSON object of body measurements (cm), got {type(payload).__name__}"
@@ -143,7 +190,35 @@ class TryOn:
         return body
 
     def tryon(self, body: dict) -> tuple[bytes, dict]:
-        """glb bytes and the published table for a parsed body; cached by body."""
+        """The fitted, texture-corrected kimono of a body and its table; cached by body.
+
+        Fit and UV correction run one at a time under the server's lock; the
+        last :data:`CACHE_SIZE` answers are kept.
+
+        Parameters
+        ----------
+        body : dict
+            Measurements, cm, as :meth:`parse_body` returns them.
+
+        Returns
+        -------
+        glb : bytes
+            The kimono (positions in m; ``TEXCOORD_0`` the corrected bolt UV,
+            ``TEXCOORD_1`` the library's, both (u, -v) in bolt cm; ``info`` in
+            the asset's ``extras``).
+        info : dict
+            ``unit``, ``body``, ``dimensions`` (per dimension ``target_cm``,
+            ``achieved_cm``, ``rel_error``, ``base_rel_error``),
+            ``extrapolated_measurements``, ``ms`` (``fit`` and ``texture``),
+            ``cached`` (bool) and ``glb_ms``.
+
+        Raises
+        ------
+        RequestError
+            Status 422 for a body the sizing or the library cannot serve (naming
+            the measurement its message names, if any), or whose pieces do not
+            fit on the bolt (field ``height``).
+        """
 
         key = tuple(sorted(body.items()))
         with self._lock:
@@ -189,6 +264,21 @@ class TryOn:
         return glb, info
 
     def bolt_png(self, pattern: str) -> bytes:
+        """One repeat of a print as PNG, at :data:`BOLT_PX_PER_CM`.
+
+        Parameters
+        ----------
+        pattern : str
+
+        Returns
+        -------
+        bytes
+
+        Raises
+        ------
+        RequestError
+            Status 404 for a pattern not in :attr:`patterns`.
+        """
         if pattern not in self._png:
             raise RequestError(
                 f"unknown pattern {pattern!r}; expected one of {self.patterns}", "pattern", 404
@@ -197,8 +287,24 @@ class TryOn:
 
 
 def find_three(explicit=None) -> Path:
-    """The three.js directory the pages load from: ``explicit`` (a three npm package)
-    or the copy shipped with the package (``web/vendor/three``)."""
+    """The three.js directory the pages load from.
+
+    Parameters
+    ----------
+    explicit : str or path-like, optional
+        A three npm package directory; default: the copy shipped with the
+        package (``web/vendor/three``).
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    FileNotFoundError
+        When the directory lacks ``build/three.module.js`` or
+        ``examples/jsm/loaders/GLTFLoader.js``.
+    """
     candidates = [Path(explicit)] if explicit else [WEB / "vendor/three"]
     for c in candidates:
         if (c / "build/three.module.js").is_file() and (c / "examples/jsm/loaders/GLTFLoader.js").is_file():
@@ -210,7 +316,23 @@ def find_three(explicit=None) -> Path:
 
 
 def create_app(tryon: TryOn, *, three_dir=None):
-    """The Flask app of a :class:`TryOn`."""
+    """The Flask app of a :class:`TryOn`: the pages and the API of the module docstring.
+
+    Parameters
+    ----------
+    tryon : TryOn
+    three_dir : str or path-like, optional
+        As ``explicit`` of :func:`find_three`.
+
+    Returns
+    -------
+    flask.Flask
+
+    Raises
+    ------
+    FileNotFoundError
+        When no three.js is found (:func:`find_three`).
+    """
     from flask import Flask, Response, jsonify, request, send_from_directory  # noqa: PLC0415
     from werkzeug.exceptions import HTTPException  # noqa: PLC0415
 
@@ -304,7 +426,25 @@ def _no_constant(name):
 
 
 def run(library_npz, config: dict, *, host: str = "127.0.0.1", port: int = 8765, three_dir=None) -> None:
-    """Start the server (blocks). Loopback unless ``host`` says otherwise."""
+    """Start the server (blocks). Loopback unless ``host`` says otherwise.
+
+    Parameters
+    ----------
+    library_npz : str or path-like
+    config : dict
+        config.yaml, as :class:`TryOn` reads it.
+    host : str
+    port : int
+    three_dir : str or path-like, optional
+        As ``explicit`` of :func:`find_three`.
+
+    Raises
+    ------
+    FileNotFoundError
+        When the library or three.js is missing.
+    FitError
+        For an unreadable or incomplete library.
+    """
     from werkzeug.serving import run_simple  # noqa: PLC0415
 
     lib = Path(library_npz)
