@@ -17,17 +17,39 @@ HOLE = -1
 
 @dataclass(frozen=True)
 class Pose:
-    """Mannequin pose and cloth drape parameters (angles in degrees, lengths cm)."""
+    """Mannequin pose and cloth drape parameters (angles in degrees, lengths cm).
 
-    arm_angle: float = 10.0  # arm below horizontal
+    Parameters
+    ----------
+    arm_angle : float
+        The arms' angle below horizontal, degrees (the sleeves hang from them).
+    shoulder_slope : float
+        The shoulder line's angle below horizontal, from the end of the neck
+        plateau to the shoulder point, degrees.
+    neck_plateau : float
+        Half-width of the flat top of the shoulder fold at the neck, cm.
+    arm_gap, cuff_gap : float
+        Largest half-separation of the sleeve's two layers at the armhole and
+        at the cuff, cm.
+    ohashori_step : float
+        How far the ohashori fold edge stands out, cm.
+    skirt_inset : float
+        How far the top of the skirt tucks in under the fold edge, cm.
+    max_shear : float
+        Largest shear of the fronts (the wrap), degrees.
+    emon_dip : float
+        Least pull-down of the back neckline (衣紋), cm.
+    """
+
+    arm_angle: float = 10.0
     shoulder_slope: float = 10.0
-    neck_plateau: float = 7.0  # half-width of the flat top of the fold at the neck
-    arm_gap: float = 4.4  # half-thickness of the sleeve near the armhole
-    cuff_gap: float = 3.2  # half-thickness of the sleeve at the cuff
-    ohashori_step: float = 0.45  # how far the fold edge stands out, cm
-    skirt_inset: float = 0.35  # how far the skirt tucks in under the fold
-    max_shear: float = 9.0  # largest shear of the fronts (the wrap), degrees
-    emon_dip: float = 0.0  # least pull-down of the back neckline (衣紋), cm
+    neck_plateau: float = 7.0
+    arm_gap: float = 4.4
+    cuff_gap: float = 3.2
+    ohashori_step: float = 0.45
+    skirt_inset: float = 0.35
+    max_shear: float = 9.0
+    emon_dip: float = 0.0
 
 
 # --------------------------------------------------------------------------- rows

@@ -72,7 +72,7 @@ _FINE = 1201
 
 @dataclass
 class Kimono:
-    """A generated kimono surface.
+    """A generated kimono surface (what :func:`build_kimono` returns).
 
     Attributes
     ----------
@@ -89,7 +89,18 @@ class Kimono:
     edge_sets : dict
         Dimension name -> (k, 2) int vertex-index edges whose lengths sum to it.
     info : dict
-        Heights and points of the garment and mannequin (cm).
+        ``unit``, heights (``key_rows_t``, ``y_hem``, ``y_top``,
+        ``fold_edge_y``), points and directions the dress form is placed by
+        (``side_seam_xz``, ``shoulder_S``, ``arm_dir``, ``sleeve_depth_dir``),
+        ``emon_dip`` and ``sodehaba`` (cm), and ``uv_probes`` (vertex ids for
+        :func:`kimono_pipeline.texture.uv.ohashori_jump`).
+    layout : kimono_pipeline.tailoring.bolt.Layout
+        The cutting layout of ``dims``.
+    dims : dict
+        The tailoring dimensions it was built for, cm.
+    spec : dict
+        The grid spec it was built with, plus ``_weld`` (the weld map that gives
+        any body built with this spec the same topology).
     """
 
     V: np.ndarray
@@ -106,7 +117,34 @@ class Kimono:
 
 # ------------------------------------------------------------------------- spec
 def make_spec(dims: dict, *, edge: float = DEFAULT_EDGE, pose: Pose | None = None) -> dict:
-    """Grid counts (the template topology) from the base body's dimensions."""
+    """Grid counts (the template topology) from the base body's dimensions.
+
+    Parameters
+    ----------
+    dims : dict
+        Tailoring dimensions, cm (the base body's, for the template).
+    edge : float
+        Target edge length, cm.
+    pose : Pose, optional
+        Default: ``Pose()``.
+
+    Returns
+    -------
+    dict
+        ``edge``, ``pose`` (its fields), ``row_order`` (the key rows of the
+        upper body, bottom up), and the counts of rows (``skirt_rows``,
+        ``upper_rows``, per row interval) and columns (``skirt_back_cols``,
+        ``skirt_front_cols``, ``upper_back_cols``, ``upper_front_cols``, per
+        column segment; ``sleeve_a`` across the sleeve, ``sleeve_b`` down it).
+
+    Raises
+    ------
+    GarmentError
+        For dimensions whose garment cannot be laid out (key rows out of order,
+        the ohashori edge above the 身八つ口, ...).
+    LayoutError
+        When the pieces do not fit on the bolt.
+    """
     pose = pose or Pose()
     layout = cutting_layout(dims)
     G = _Geometry(dims, pose, layout)
@@ -157,6 +195,15 @@ def build_kimono(dims: dict, *, spec: dict | None = None, pose: Pose | None = No
     Returns
     -------
     Kimono
+
+    Raises
+    ------
+    GarmentError
+        For a body whose garment cannot be built with ``spec`` (key rows in
+        another order than the template's, a flap that cannot reach the torso,
+        a weld that does not hold, ...).
+    LayoutError
+        When the pieces do not fit on the bolt.
     """
     if spec is None:
         spec = make_spec(dims, pose=pose)

@@ -11,6 +11,7 @@ import trimesh
 
 from ..errors import GarmentError
 
+#: RGB in [0, 1] of the dress form's neck and hands, and of its stand.
 SKIN = (0.86, 0.76, 0.66)
 STAND = (0.18, 0.18, 0.2)
 #: cm: the neck stub's base (the centre of its lower cap) below the collar's top
@@ -18,10 +19,9 @@ NECK_DROP = 1.0
 #: cm: length of the neck stub between its caps
 NECK_LENGTH = 12.0
 #: cm: the neck's axis in front of the side seams' depth. The virtual tailor's
-#: collar sits farther back the more it is pulled back (衣紋), about 0.55 cm per
-#: cm; with the neck here the shipped collar with the least 衣紋 (M_long_arm,
-#: 0.25 cm) touches the nape and the others stand off it, as on a dress form.
-#: At the side seams' depth the back of that collar lay 3 cm inside the neck.
+#: collar sits farther back the more it is pulled back (衣紋); with the neck here
+#: the shipped collar with the least 衣紋 (M_long_arm, 0.25 cm) touches the nape
+#: and the others stand off it, as on a dress form.
 NECK_FORWARD = 3.5
 #: cm: the least gap between the neck and the garment: a collar worn with
 #: hardly any 衣紋 lies against the back of the neck; it never passes through it.
@@ -32,12 +32,13 @@ NECK_MAX_FORWARD = 10.0
 
 
 def neck_axis_z(V: np.ndarray, *, radius: float, y_base: float, z_start: float) -> float:
-    """z (cm) of the neck stub's vertical axis (x = 0): the first from ``z_start``
-    forward (+z) at which the stub clears every garment vertex by :data:`NECK_GAP`.
+    """Where the neck stub stands: the first place from ``z_start`` forward that clears the garment.
 
-    The generated collar does not know the dress form: where its back lay inside
-    the neck, the scans showed skin where the collar is, and the clean stage cut
-    the collar's back away.
+    The stub's vertical axis (x = 0) moves forward (+z) from ``z_start`` in
+    steps of :data:`NECK_STEP` until the stub clears every garment vertex by
+    :data:`NECK_GAP`. The generated collar does not know the dress form: where
+    its back lies inside the neck, the scan shows skin where the collar is, and
+    the clean stage cuts the collar's back away.
 
     Parameters
     ----------
@@ -49,6 +50,17 @@ def neck_axis_z(V: np.ndarray, *, radius: float, y_base: float, z_start: float) 
         Height of the centre of the stub's lower cap, cm.
     z_start : float
         Where the axis stands if nothing is in the way, cm.
+
+    Returns
+    -------
+    float
+        z of the axis, cm.
+
+    Raises
+    ------
+    GarmentError
+        When no place within :data:`NECK_MAX_FORWARD` cm in front of ``z_start``
+        clears the garment.
     """
     V = np.asarray(V, float)
     # distance to the axis segment: its height part does not depend on z
@@ -67,7 +79,7 @@ def neck_axis_z(V: np.ndarray, *, radius: float, y_base: float, z_start: float) 
 def build_mannequin(
     body: dict, info: dict, V: np.ndarray | None = None
 ) -> list[tuple[trimesh.Trimesh, tuple]]:
-    """Visible mannequin parts as ``[(mesh, rgb), ...]`` in cm, template frame.
+    """The visible parts of the dress form a kimono is scanned on.
 
     Parameters
     ----------
@@ -79,6 +91,17 @@ def build_mannequin(
         The kimono's vertices (cm): the neck, :data:`NECK_FORWARD` in front of
         the side seams, moves farther forward if the collar is in its way
         (:func:`neck_axis_z`). Without them it stands there unchecked.
+
+    Returns
+    -------
+    list of (trimesh.Trimesh, tuple)
+        ``(mesh, rgb)`` in cm, template frame, rgb in [0, 1]: the neck stub and
+        the two hands (:data:`SKIN`), the stand's pole and base (:data:`STAND`).
+
+    Raises
+    ------
+    GarmentError
+        When no place for the neck clears the collar.
     """
     neck = body.get("neck") or 33.0
     r_n = neck / (2 * np.pi)

@@ -24,7 +24,44 @@ from .mannequin import build_mannequin
 
 @dataclass(frozen=True)
 class ScannerSettings:
-    """Scanner settings (lengths in cm unless the name says mm)."""
+    """Scanner settings (lengths in cm unless the name says mm).
+
+    Parameters
+    ----------
+    width_px, height_px : int
+        Size of each range image.
+    fov_deg : float
+        Field of view of each view, degrees.
+    distance : float
+        Distance of the eight views around the garment from its centre, cm
+        (the high and low views stand at 0.8 and 0.85 of it).
+    noise_mm : float
+        Standard deviation of the depth noise along each ray, mm.
+    grazing_cos : float
+        Returns whose |cos| of the angle between ray and surface normal is at
+        most this are dropped.
+    voxel : float
+        Voxel size of the merged samples' down-sampling, cm.
+    poisson_depth : int
+        Octree depth of the screened Poisson reconstruction.
+    density_quantile : float
+        Reconstructed vertices below this quantile of the Poisson density are removed.
+    trim_distance : float
+        Reconstructed vertices farther than this from every sample are removed, cm.
+    fragments : int
+        Floating fragments (small noisy patches near the garment) added.
+    max_tilt_deg : float
+        Largest tilt of the random scan pose, degrees (its yaw is uniform).
+    max_offset_mm : float
+        Largest offset of the random scan pose along x and z, mm (a quarter
+        of it along y).
+    target_vertices : int
+        A reconstruction of more than twice this many triangles is decimated
+        to twice this many.
+    pattern : str
+        The bolt print that colours the garment
+        (:data:`~kimono_pipeline.texture.prints.PATTERNS`).
+    """
 
     width_px: int = 480
     height_px: int = 640
@@ -77,10 +114,9 @@ def _sample_colors(V: np.ndarray, F: np.ndarray, samples, k: int = 8) -> np.ndar
     """(n, 3) float colours of the reconstructed vertices ``V``: each takes the
     colour of its nearest range sample (``samples``, an open3d point cloud with
     normals and colours) facing its way, as a scanner projects its images onto
-    the mesh. The Poisson reconstruction's own vertex colours lie 2.5-3 mm
-    off along each axis (about half of a depth-8 cell), towards +x, +y, +z on
-    every scan (benchmarks/pattern_study.py), so a colour cut between cloth
-    and dress form fell that far off the cloth's edge."""
+    the mesh. The Poisson reconstruction's own vertex colours lie about half a
+    depth-8 cell off the geometry, so a colour cut between cloth and dress form
+    would fall that far off the cloth's edge (docs/decisions.md)."""
 
     P = np.asarray(samples.points)
     Np = np.asarray(samples.normals)
@@ -93,13 +129,32 @@ def _sample_colors(V: np.ndarray, F: np.ndarray, samples, k: int = 8) -> np.ndar
 
 
 def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = None):
-    """Simulate a scan of ``kimono`` (a :class:`~kimono_pipeline.synthetic.garment.Kimono`).
+    """Simulate a scan of a generated kimono on its dress form.
+
+    Parameters
+    ----------
+    kimono : kimono_pipeline.synthetic.garment.Kimono
+        The garment (cm, template frame); its ``uv`` colours it.
+    body : dict
+        The body's measurements, cm (``neck`` sizes the dress form's neck).
+    seed : int
+        Seeds the depth noise, the fragments and the pose, each its own stream.
+    settings : ScannerSettings, optional
+        Default: ``ScannerSettings()``.
 
     Returns
     -------
     dict
-        ``V`` (n, 3) float mm scan frame, ``F`` (m, 3) int, ``colors`` (n, 3)
-        uint8, ``pose`` (dict: template cm -> scan mm), ``stats`` (dict).
+        ``V`` (n, 3) float, mm, scan frame; ``F`` (m, 3) int; ``colors`` (n, 3)
+        uint8; ``pose`` (dict: ``from``, ``to``, ``scale``, ``rotation`` (3, 3),
+        ``translation_mm`` (3,), ``matrix`` (4, 4), template cm -> scan mm);
+        ``stats`` (dict: ``points``, ``vertices``, ``faces``, ``fragments``,
+        ``settings``).
+
+    Raises
+    ------
+    GarmentError
+        When the dress form's neck finds no place clear of the collar.
     """
     import open3d as o3d  # noqa: PLC0415 (heavy)
 

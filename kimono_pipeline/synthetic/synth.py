@@ -37,33 +37,85 @@ TARGETS = [
     {"id": "tall_9AT", "height": 168.0, "bust": 85.0, "waist": 66.0, "hip": 93.0, "yuki": 69.0},
     # arms off the yuki ~ 0.4 height + 2 line of the ten above, one longer, one
     # shorter: without them M_long_arm alone carries yuki apart from height, and
-    # leaving it out leaves the library blind to arm length (fit_report.py
-    # --truth-library: 29.7 mm leave-one-out error on M_long_arm, 7.4 with them)
+    # leaving it out leaves the library blind to arm length (docs/decisions.md;
+    # with them, its leave-one-out fit from the truth library is 7.57 mm off the
+    # truth, mean: benchmarks/figures/fit_truth_library.json)
     {"id": "S_long_arm", "height": 153.0, "bust": 80.0, "waist": 61.0, "hip": 89.0, "yuki": 66.0},
     {"id": "L_short_arm", "height": 160.0, "bust": 86.0, "waist": 67.0, "hip": 93.0, "yuki": 63.0},
 ]
+#: The body measurements a scan's meta.yaml and the manifest give.
 BODY_KEYS = SCANNED
-TEMPLATE_EDGE = 1.3  # cm: about 11k vertices
+#: Target edge length of the template, cm (12 732 vertices).
+TEMPLATE_EDGE = 1.3
 
 
 def base_dims() -> dict:
+    """The tailoring dimensions of the base body :data:`BASE`, by the standard sizing.
+
+    Returns
+    -------
+    dict
+        :func:`~kimono_pipeline.tailoring.sizing.tailoring_dimensions` of :data:`BASE`, cm.
+    """
     return tailoring_dimensions(**{k: BASE[k] for k in BODY_KEYS})
 
 
 def template_spec() -> dict:
-    """The template's grid spec (topology) and weld map, from the base body."""
+    """The template's grid spec (topology) and weld map, from the base body.
+
+    Returns
+    -------
+    dict
+        :func:`~kimono_pipeline.synthetic.garment.make_spec` of :func:`base_dims`
+        at :data:`TEMPLATE_EDGE`, with ``_weld``: the spec every shipped scan's
+        garment is built with.
+    """
     d = base_dims()
     spec = make_spec(d, edge=TEMPLATE_EDGE)
     return build_kimono(d, spec=spec).spec
 
 
 def kimono_for(body: dict, spec: dict) -> Kimono:
+    """The virtual tailor's kimono for a body, in a given topology.
+
+    Parameters
+    ----------
+    body : dict
+        Body measurements, cm (:data:`BODY_KEYS`; ``yuki`` may be None or absent).
+    spec : dict
+        Grid spec with ``_weld`` (:func:`template_spec`).
+
+    Returns
+    -------
+    Kimono
+
+    Raises
+    ------
+    SizingError
+        For a body the standard sizing cannot serve.
+    GarmentError
+        For a body whose garment cannot be built with ``spec``.
+    LayoutError
+        When the pieces do not fit on the bolt.
+    """
     dims = tailoring_dimensions(**{k: body[k] for k in BODY_KEYS if body.get(k) is not None})
     return build_kimono(dims, spec=spec)
 
 
 def write_template(out: Path, kimono: Kimono) -> None:
-    """The base template: npz (source of truth) + OBJ to look at + a JSON summary."""
+    """Write the base template: npz (source of truth) + OBJ to look at + a JSON summary.
+
+    Parameters
+    ----------
+    out : path-like
+        The template directory; gets ``template.npz`` (``V``, ``F``,
+        ``uv_corners``, ``face_part``, ``vertex_param``, ``part_names``,
+        ``spec_json``, ``dims_json``, ``info_json``, ``unit`` and
+        ``edges_<dimension>``; cm), ``template.obj`` (cm, bolt UV in cm) and
+        ``template.json``.
+    kimono : Kimono
+        The base body's garment.
+    """
     out = Path(out)
     spec = {k: v for k, v in kimono.spec.items() if k != "_weld"}
     arrays = {
@@ -112,7 +164,39 @@ def run_synth(
     settings: ScannerSettings | None = None,
     scan_id: str | None = None,
 ) -> dict:
-    """Generate, scan and write one scan directory ``out`` (scan.ply, meta.yaml, truth/)."""
+    """Generate, scan and write one scan directory.
+
+    Writes ``scan.ply`` (mm, scan frame, vertex colours), ``meta.yaml``
+    (``units: mm``, ``body_cm``, the scanner) and ``truth/``:
+    ``kimono_surface.ply`` (cm, template frame and topology),
+    ``correspondence.npy`` ((n, 3) float32 cm: the true position of each
+    template vertex), ``uv_corners.npy`` ((m, 3, 2) float32, bolt cm),
+    ``dimensions.json`` (cm) and ``pose.json`` (template cm -> scan mm).
+
+    Parameters
+    ----------
+    body : dict
+        Body measurements, cm.
+    seed : int
+        The scan's random seed (:func:`~kimono_pipeline.synthetic.scanner.scan`).
+    out : path-like
+        The scan directory.
+    spec : dict, optional
+        Grid spec with ``_weld``; default: :func:`template_spec`.
+    settings : ScannerSettings, optional
+    scan_id : str, optional
+        The id in meta.yaml; default: the directory's name.
+
+    Returns
+    -------
+    dict
+        ``id``, ``vertices`` and ``faces`` of the scan, ``bytes`` of scan.ply.
+
+    Raises
+    ------
+    SizingError, GarmentError, LayoutError
+        For a body whose garment cannot be made (:func:`kimono_for`).
+    """
     out = Path(out)
     spec = spec or template_spec()
     k = kimono_for(body, spec)
@@ -176,7 +260,20 @@ def _yaml(obj, indent=0) -> str:
 
 
 def make_raw_scans(out) -> list[dict]:
-    """Regenerate ``raw_scans/``: template, manifest and the 13 scans (deterministic)."""
+    """Regenerate ``raw_scans/``: template, manifest and the 13 scans (deterministic).
+
+    Parameters
+    ----------
+    out : path-like
+        The directory: gets ``template/``, one directory per body of
+        :data:`BASE` and :data:`TARGETS` (seeds 1000, 1001, ...) and
+        ``manifest.tsv``.
+
+    Returns
+    -------
+    list of dict
+        :func:`run_synth`'s answer per scan, base first.
+    """
     out = Path(out)
     d = base_dims()
     spec = make_spec(d, edge=TEMPLATE_EDGE)
