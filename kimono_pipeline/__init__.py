@@ -11,8 +11,11 @@ The layers, bottom up (``docs/architecture.md``): :mod:`~kimono_pipeline.errors`
 shipped data and is used by no stage.
 
 Units: centimetres for every tailoring dimension, 3D coordinate and bolt (UV)
-coordinate inside the package; raw scans are millimetres and are converted at
-the edges (:mod:`kimono_pipeline.io`); glTF and OBJ files are in metres.
+coordinate inside the package. A raw scan, and the clean stage's copy of it, are
+in the unit the scan's ``meta.yaml`` names (the shipped scans: millimetres); the
+registration converts to cm (:mod:`kimono_pipeline.scan.register`), and every
+later PLY, OBJ and npz file is in cm. glTF files are in metres
+(:mod:`kimono_pipeline.mesh.gltf`).
 """
 
 __version__ = "0.1.0"

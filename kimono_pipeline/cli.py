@@ -35,6 +35,28 @@ def _body(a) -> dict:
 
 
 def main(argv=None) -> int:
+    """Run one ``kimono-pipeline`` subcommand.
+
+    A user error (an :class:`~kimono_pipeline.errors.InputError`, or a file that
+    cannot be read or written) is printed on one line on stderr, with its
+    traceback under ``--verbose``; progress lines go to stderr unless
+    ``--quiet``; each subcommand prints its result on stdout.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments; default: ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 on success, 2 for a user error.
+
+    Raises
+    ------
+    SystemExit
+        From argparse, for bad arguments (status 2) or ``--help`` (status 0).
+    """
     ap = argparse.ArgumentParser(prog="kimono-pipeline", description=__doc__)
     ap.add_argument("--verbose", action="store_true", help="print the traceback of an error")
     ap.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
