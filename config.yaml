@@ -25,6 +25,7 @@ register:
   tukey_k: 1.0               # robust ICP's Tukey loss
   min_fitness: 0.6           # below: the job fails and says why
   max_rmse: 1.2              # inlier RMSE above: the job fails and says why
+  max_tilt_deg: 20.0         # the kimono hangs plumb: a larger tilt is a scan on its side (set up: in meta.yaml)
 
 # correspond_scan: the base template deformed onto each registered scan, cm
 # (the correspondence's settings class, CorrespondSettings, has the rest of the knobs)

@@ -44,6 +44,10 @@ class RegisterSettings:
         ``fine_corr`` for a plausible registration.
     max_rmse : float
         Largest inlier RMSE for a plausible registration, cm.
+    max_tilt_deg : float
+        Largest angle between the scan's up axis (+Y, or meta.yaml's ``up``) and
+        the registered kimono's: a kimono on a stand hangs plumb, so a larger
+        tilt is a scan registered on its side or upside down.
     """
 
     voxel: float = 1.5  # cm, ICP sampling
@@ -53,6 +57,40 @@ class RegisterSettings:
     tukey_k: float = 1.0  # cm
     min_fitness: float = 0.6
     max_rmse: float = 1.2  # cm
+    max_tilt_deg: float = 20.0
+
+
+#: The axes meta.yaml's ``up`` may name, as unit vectors of the file's frame.
+UP_AXES = {
+    "+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0),
+    "+y": (0.0, 1.0, 0.0), "-y": (0.0, -1.0, 0.0),
+    "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0),
+}  # fmt: skip
+
+
+def up_rotation(up: str) -> np.ndarray:
+    """The rotation taking a file's ``up`` axis to +Y (the template's up).
+
+    Parameters
+    ----------
+    up : str
+        One of :data:`UP_AXES`.
+
+    Returns
+    -------
+    (3, 3) float
+        A proper rotation (determinant 1), by 90 degrees about the axis
+        ``up x Y`` (180 degrees about +X for ``-y``; the identity for ``+y``).
+    """
+    u = np.array(UP_AXES[up])
+    y = np.array([0.0, 1.0, 0.0])
+    if u @ y > 0.5:
+        return np.eye(3)
+    if u @ y < -0.5:
+        return np.diag([1.0, -1.0, -1.0])
+    k = np.cross(u, y)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + K + K @ K  # Rodrigues at 90 degrees
 
 
 def _yaw(a: float) -> np.ndarray:
@@ -66,6 +104,7 @@ def register(
     template_V: np.ndarray,
     template_F: np.ndarray,
     *,
+    up: str | None = None,
     settings: RegisterSettings | None = None,
 ) -> dict:
     """Similarity taking scan ``V`` ((n, 3), file unit) into the template frame (cm).
@@ -81,6 +120,8 @@ def register(
         The base template's vertices, cm.
     template_F : (l, 3) int
         Its triangles.
+    up : str, optional
+        The file's up axis (meta.yaml's ``up``: ``"+x"`` ... ``"-z"``); None: +Y.
     settings : RegisterSettings, optional
 
     Returns
@@ -91,13 +132,15 @@ def register(
         (``"meta.yaml"`` or ``"detected from the size"``); ``fitness`` and
         ``inlier_rmse_cm`` of the final ICP; ``yaw_deg`` and ``tilt_deg`` (of
         the scan's up axis), degrees; ``hypotheses``: per start yaw
-        ``{"yaw0_deg", "fitness", "rmse"}``.
+        ``{"yaw0_deg", "fitness", "rmse"}``; ``up`` and ``up_source``
+        (``"meta.yaml"`` or ``"assumed +y"``).
 
     Raises
     ------
     RegistrationError
-        Low fitness or high RMSE after the best hypothesis, or a unit that is
-        not mm, cm or m (or cannot be told from the size).
+        Low fitness or high RMSE after the best hypothesis, a tilt beyond
+        ``max_tilt_deg`` (naming the up axis it assumed), or a unit that is not
+        mm, cm or m (or cannot be told from the size).
     """
     import open3d as o3d  # noqa: PLC0415 (heavy)
 
@@ -107,7 +150,10 @@ def register(
     if unit not in UNIT_TO_CM:
         raise RegistrationError(f"unit {unit!r} is not mm, cm or m")
     scale = UNIT_TO_CM[unit]
-    P = np.asarray(V, float) * scale
+    up_source = "meta.yaml" if up else "assumed +y"
+    up = up or "+y"
+    R_up = up_rotation(up)
+    P = np.asarray(V, float) @ R_up.T * scale if up != "+y" else np.asarray(V, float) * scale
     # prior: up is the scan's +Y (tilt <= a few degrees); the hem is the lowest point
     floor = np.percentile(P[:, 1], 0.2)
     centre = np.array([np.median(P[:, 0]), floor, np.median(P[:, 2])])
@@ -139,10 +185,15 @@ def register(
     r = best[1]
     robust = reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=s.tukey_k))
     r = reg.registration_icp(src, tgt, s.fine_corr, r.transformation, robust, crit)
+    hint = (
+        f" from the up axis {up} ({up_source}); if the scan's up is another axis, set up: in "
+        "meta.yaml (+x -x +y -y +z -z)"
+    )
     if r.fitness < s.min_fitness or r.inlier_rmse > s.max_rmse:
         raise RegistrationError(
             f"registration is implausible: fitness {r.fitness:.3f} (need >= {s.min_fitness}), "
             f"inlier RMSE {r.inlier_rmse:.2f} cm (need <= {s.max_rmse})"
+            + (hint if up_source != "meta.yaml" else "")
         )
     T = np.array(r.transformation)
     # ICP slides a kimono of another size to overlap the base template; the pose
@@ -155,7 +206,17 @@ def register(
     T[0, 3] -= 0.5 * (lo + hi)
     M = T @ np.diag([scale, scale, scale, 1.0])
     R = M[:3, :3] / scale
-    up = R.T @ np.array([0.0, 1.0, 0.0])  # the template's up in scan coordinates
+    t_up = R.T @ np.array([0.0, 1.0, 0.0])  # the template's up in the up-turned scan's coordinates
+    tilt = float(np.degrees(np.arccos(np.clip(t_up[1] / np.linalg.norm(t_up), -1, 1))))
+    if tilt > s.max_tilt_deg:
+        raise RegistrationError(
+            f"registration is implausible: tilt {tilt:.1f} deg (need <= {s.max_tilt_deg:g})" + hint
+        )
+    if up != "+y":
+        R4 = np.eye(4)
+        R4[:3, :3] = R_up
+        M = M @ R4
+        R = M[:3, :3] / scale
     return {
         "matrix": M,
         "scale": scale,
@@ -164,7 +225,9 @@ def register(
         "fitness": float(r.fitness),
         "inlier_rmse_cm": float(r.inlier_rmse),
         "yaw_deg": float(np.degrees(np.arctan2(R[0, 2], R[0, 0]))),
-        "tilt_deg": float(np.degrees(np.arccos(np.clip(up[1] / np.linalg.norm(up), -1, 1)))),
+        "tilt_deg": tilt,
+        "up": up,
+        "up_source": up_source,
         "hypotheses": hyps,
     }
 
@@ -207,7 +270,7 @@ def run(scan_dir, template_dir, out_ply, out_json, *, ply=None, **settings) -> d
     t = load_template(template_dir)
     TV, TF = t["V"], t["F"]
     try:
-        r = register(V, meta.get("units"), TV, TF, settings=RegisterSettings(**settings))
+        r = register(V, meta.get("units"), TV, TF, up=meta.get("up"), settings=RegisterSettings(**settings))
     except RegistrationError as exc:
         cleaned = f" (cleaned: {ply})" if ply is not None else ""
         raise RegistrationError(f"{scan_mesh_path(scan_dir, meta)}{cleaned}: {exc}") from None

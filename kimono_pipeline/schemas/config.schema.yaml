@@ -33,6 +33,7 @@ properties:
       tukey_k: {type: number, exclusiveMinimum: 0}
       min_fitness: {type: number, minimum: 0, maximum: 1}
       max_rmse: {type: number, exclusiveMinimum: 0}
+      max_tilt_deg: {type: number, exclusiveMinimum: 0, maximum: 180}
     additionalProperties: false
   correspond:
     type: object
