@@ -52,44 +52,108 @@ from .tailoring.sizing import MEASUREMENTS, body_dimensions
 
 @dataclass(frozen=True)
 class FitSettings:
-    """Options of :class:`Fitter` (config.yaml ``fit:``)."""
+    """Options of :class:`Fitter`.
 
-    #: Weight lambda per dimension (relative residuals); dimensions not named get ``default_lambda``.
+    The stage ``fit_body`` takes them from config.yaml ``fit:``
+    (:func:`settings_from_config`); the others keep these defaults. What the
+    defaults give is in docs/results.md: every dimension of the 6 config bodies
+    met to 0.0 %, and 3.76 / 8.44 mm leave-one-out, 2.07 / 6.09 mm fresh-body
+    vertex error (mean / p95). The reasons behind the method are in
+    docs/method/fit.md.
+
+    Parameters
+    ----------
+    lambdas : tuple of (str, float)
+        (dimension, weight) pairs: the weight lambda of each dimension's
+        relative residual in the L1 objective (config.yaml ``fit: lambda:``, a
+        mapping). A name that is not a dimension of the library is refused.
+    default_lambda : float
+        The weight of every dimension ``lambdas`` does not name.
+    bounds : tuple of float
+        (low, high) of every blend weight.
+    prior_weight : float
+        Weight of the prior: the squared distance of the weights from the
+        regression's, measured as mean squared vertex motion (cm^2), not as
+        weight change. The dimensions leave the shape between the measured
+        lines free; the prior fills it in from the library's shapes.
+    ridge : float
+        Ridge of each part's linear regression of the library's shapes on its
+        driving measurements (standardised units; the intercept is free).
+    iterations : int
+        Largest number of IRLS iterations.
+    tolerance : float
+        Stop when an iteration lowers the objective by less than this share of it.
+    l1_epsilon : float
+        Smoothing of ``|r|`` (relative residual) in the IRLS weights,
+        ``lambda / sqrt(r^2 + eps^2)``.
+    max_step : float
+        Largest change of any weight in one iteration.
+    blend_screening : float
+        Screening ``s`` of the parts' blend, ``(L + s I) m = s * membership`` on
+        the mesh graph: larger is a narrower band at the seams.
+    link_distance : float
+        cm: when the skirt shares no seam with the other parts, its vertices
+        within this distance of the parts cut from the same pieces are linked
+        to their nearest vertex there, so that both blend alike at the fold.
+    correction_epsilon : float
+        ``eps`` of the final correction's smoothness, ``K = L^T L + eps I`` on
+        the mesh graph.
+    correction_iterations : int
+        Gauss-Newton steps of the final correction.
+    dimension_correction : bool
+        False: stop after the weights (an ablation; the dimensions are then the
+        blend's). The correction makes the dimensions exact and hardly moves the
+        shape: without it, 3.76 / 8.44 mm leave-one-out, 2.06 / 6.09 fresh.
+    extrapolation_limit : float
+        How far a body measurement may lie outside the library's scanned range,
+        as a share of the range's upper end, and still be fitted (flagged as
+        extrapolation); further out it is refused.
+    """
+
     lambdas: tuple = ()
     default_lambda: float = 0.5
-    #: Bounds of every blend weight.
     bounds: tuple = (-1.0, 2.0)
-    #: Weight of the shape-metric prior (mean squared vertex motion, cm^2).
     prior_weight: float = 1.0
-    #: Ridge of the regression prior (in standardised measurement units).
     ridge: float = 1e-3
     iterations: int = 40
-    #: Stop when an iteration lowers the objective by less than this fraction.
     tolerance: float = 1e-4
-    #: IRLS smoothing of |r| (relative residual).
     l1_epsilon: float = 1e-6
-    #: Largest change of any weight in one iteration.
     max_step: float = 0.5
-    #: Screening of the part blend: larger is a narrower band at the seams.
     blend_screening: float = 0.05
-    #: Skirt vertices within this distance (cm) of the upper body are linked to it.
     link_distance: float = 3.0
-    #: Smoothness of the final dimension correction: ``K = L^T L + eps I`` on the mesh graph.
     correction_epsilon: float = 1e-3
     correction_iterations: int = 3
-    #: False: stop after the weights (an ablation; the dimensions are then those of the blend).
     dimension_correction: bool = True
-    #: How far (relative to the library's range) a measurement may lie outside it
-    #: and still be fitted, flagged as extrapolation; further out it is refused.
     extrapolation_limit: float = 0.05
 
 
 def part_blend(V, F, face_part, n_parts, *, screening, links=None) -> np.ndarray:
-    """(n, K) float: smooth partition of unity of the parts over the vertices.
+    """Smooth partition of unity of the parts over the vertices.
 
     Each vertex's membership is the share of its faces in each part; the blend
-    solves ``(L + s I) m = s * membership`` on the mesh graph (plus ``links``,
-    (l, 2) int extra edges), so rows sum to one and change smoothly across seams.
+    solves ``(L + s I) m = s * membership`` on the mesh graph (the graph
+    Laplacian ``L`` of the edges of ``F`` and ``links``), so that its rows sum
+    to one and change smoothly across the seams.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, cm (only their number is used).
+    F : (m, 3) int
+        Faces.
+    face_part : (m,) int
+        Part of every face, in ``0 .. n_parts - 1``.
+    n_parts : int
+        Number of parts ``K``.
+    screening : float
+        ``s``: larger is a narrower band at the seams.
+    links : (l, 2) int, optional
+        Extra graph edges (:func:`skirt_links`).
+
+    Returns
+    -------
+    (n, K) float
+        Each vertex's share of each part; rows sum to 1.
     """
     n = len(V)
     F = np.asarray(F, dtype=np.int64)
@@ -108,7 +172,29 @@ def part_blend(V, F, face_part, n_parts, *, screening, links=None) -> np.ndarray
 
 
 def skirt_links(V, face_part, F, skirt_part: int, upper_parts, distance: float) -> np.ndarray:
-    """(l, 2) int: each skirt vertex within ``distance`` of the upper body, with its nearest upper vertex."""
+    """Graph edges that link the skirt to the upper body it hangs under.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, cm.
+    face_part : (m,) int
+        Part of every face.
+    F : (m, 3) int
+        Faces.
+    skirt_part : int
+        The skirt's part index.
+    upper_parts : sequence of int
+        The part indices to link it to.
+    distance : float
+        cm: skirt vertices farther than this from every vertex of ``upper_parts``
+        get no link.
+
+    Returns
+    -------
+    (l, 2) int
+        Each linked skirt vertex and its nearest vertex of ``upper_parts``.
+    """
 
     skirt = np.unique(F[face_part == skirt_part])
     upper = np.unique(F[np.isin(face_part, upper_parts)])
@@ -118,17 +204,51 @@ def skirt_links(V, face_part, F, skirt_part: int, upper_parts, distance: float) 
 
 
 class Fitter:
-    """Precompute-once fitter for one library.
+    """Fits bodies on one library; everything that does not depend on the body
+    is computed once, here.
+
+    Below, ``n`` is the library's vertex count, ``K`` its number of parts, ``T``
+    of targets, ``d`` of 3D dimensions and ``p`` of body measurements
+    (``body_fields``).
 
     Parameters
     ----------
     library : dict
-        The arrays of library.npz (:func:`load_library`).
+        The arrays of library.npz (:func:`kimono_pipeline.io.load_library`), cm.
     part_measurements : dict
-        Part name -> the body measurements that drive it (config.yaml ``parts``).
-    settings : FitSettings
+        Part name -> the body measurements that drive it (config.yaml
+        ``parts.<name>.measurements``); every part of the library needs one.
+    settings : FitSettings, optional
+        Default: ``FitSettings()``.
     sizing : dict, optional
-        ``bolt_width`` and ``formulas`` for :func:`kimono_pipeline.tailoring.sizing.tailoring_dimensions`.
+        ``bolt_width`` and ``formulas`` for
+        :func:`kimono_pipeline.tailoring.sizing.tailoring_dimensions`.
+
+    Attributes
+    ----------
+    base : (n, 3) float
+        The library's base shape, cm.
+    D : (T, n, 3) float
+        The targets' offsets from the base, cm.
+    part_names, target_names, dim_names, body_fields : list of str
+        The library's parts, targets, dimensions and body measurements, in the
+        order of the arrays below and of the weights.
+    M : (n, K) float
+        Each vertex's share of each part (:func:`part_blend`).
+    measure_bias : (d,) float
+        How the library measures: its shapes' dimensions over the sizing of
+        their manifest bodies (in the template's rows), averaged over the
+        shapes. The weights aim at the target times this; the final correction
+        then meets the target itself.
+    body_range : tuple of (p,) float
+        The smallest and the largest value of each body measurement in the
+        library, cm.
+
+    Raises
+    ------
+    FitError
+        A library without targets, or a ``lambdas`` name that is no dimension of
+        the library.
     """
 
     def __init__(
@@ -261,7 +381,23 @@ class Fitter:
         return np.array([a[d] / b[d] for d in self.dim_names])
 
     def tailoring(self, body: dict) -> dict:
-        """Tailoring dimensions (cm) of ``body`` with this fitter's sizing options."""
+        """Tailoring dimensions of a body, with this fitter's sizing options.
+
+        Parameters
+        ----------
+        body : dict
+            Body measurements, cm, by name (:data:`kimono_pipeline.tailoring.sizing.MEASUREMENTS`).
+
+        Returns
+        -------
+        dict
+            Dimension name -> cm (:func:`kimono_pipeline.tailoring.sizing.body_dimensions`).
+
+        Raises
+        ------
+        SizingError
+            A body the formulas or the bolt cannot serve.
+        """
 
         return body_dimensions(body, **self.sizing)
 
@@ -308,12 +444,25 @@ class Fitter:
         self._PabT = self.Pab.T.tocsr()  # (u, e)
 
     def correct(self, X: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """The smoothest change of ``X`` ((n, 3) cm) that gives every edge set its ``target`` length.
+        """The smoothest change of a mesh that gives every dimension its target length.
 
         Gauss-Newton on the lengths; each step is ``dX = K^-1 J^T mu`` with
-        ``J K^-1 J^T mu = -r`` (the minimum of ``dX^T K dX`` that meets them).
-        The lengths depend on the edge-set vertices only, so the steps are taken
-        there and spread to the whole mesh once, at the end.
+        ``J K^-1 J^T mu = -r`` (the minimum of ``dX^T K dX`` that meets them,
+        ``K = L^T L + eps I``). The lengths depend on the edge-set vertices only,
+        so the steps are taken there and spread to the whole mesh once, at the
+        end.
+
+        Parameters
+        ----------
+        X : (n, 3) float
+            The mesh, cm.
+        target : (d,) float
+            Each dimension's length, cm, in ``dim_names`` order.
+
+        Returns
+        -------
+        (n, 3) float
+            The corrected mesh, cm.
         """
         XU = X[self.U]
         x = XU[self.slot[:, 0]] - XU[self.slot[:, 1]]  # (e, 3) edge vectors
@@ -339,7 +488,18 @@ class Fitter:
 
     # ------------------------------------------------------------------ pieces
     def prior_weights(self, body: np.ndarray) -> np.ndarray:
-        """(K, T) regression weights of the targets for ``body`` ((5,) in ``body_fields`` order)."""
+        """The weights each part's regression on its driving measurements gives a body.
+
+        Parameters
+        ----------
+        body : (p,) float
+            Body measurements, cm, in ``body_fields`` order.
+
+        Returns
+        -------
+        (K, T) float
+            Weight of each target per part.
+        """
         W0 = np.empty((self.K, self.T))
         for k, (use, mu, sd, H) in enumerate(self._prior):
             h = np.concatenate([[1.0], (body[use] - mu) / sd]) @ H  # weights of all shapes, base first
@@ -347,7 +507,21 @@ class Fitter:
         return W0
 
     def measure(self, W: np.ndarray):
-        """Dimensions (d,) of the blended mesh for weights ``W`` (K, T), and the Jacobian (d, K*T)."""
+        """The dimensions of the blended mesh and their derivatives.
+
+        Parameters
+        ----------
+        W : (K, T) float
+            Blend weights.
+
+        Returns
+        -------
+        d : (d,) float
+            The dimensions, cm, in ``dim_names`` order, as the blend measures in
+            the template's rows.
+        J : (d, K * T) float
+            Their Jacobian with respect to ``W.ravel()``, cm.
+        """
         x = self.x0 + self.G @ W.ravel()
         length = np.linalg.norm(x, axis=1)
         u = x / length[:, None]
@@ -356,13 +530,43 @@ class Fitter:
         return d, J
 
     def shape(self, W: np.ndarray) -> np.ndarray:
-        """(n, 3) blended vertices for weights ``W`` (K, T), cm."""
+        """The blended mesh.
+
+        Parameters
+        ----------
+        W : (K, T) float
+            Blend weights.
+
+        Returns
+        -------
+        (n, 3) float
+            Vertices, cm: the base plus each vertex's part blend of the weighted
+            target offsets (in the template's rows).
+        """
         # sum_k M[:, k] (sum_t W[k, t] D_t): one product with the offsets, then the parts' blend
         P = (W @ self.D.reshape(self.T, -1)).reshape(self.K, -1, 3)  # (K, n, 3)
         return self.base + (self.M.T[:, :, None] * P).sum(axis=0)
 
     def check_body(self, body: np.ndarray) -> list:
-        """Measurements outside the library's range: [] inside; raises beyond the limit."""
+        """The measurements of a body that lie outside the library's scanned range.
+
+        Parameters
+        ----------
+        body : (p,) float
+            Body measurements, cm, in ``body_fields`` order.
+
+        Returns
+        -------
+        list of dict
+            One per measurement outside the range (empty inside it):
+            ``measurement`` (name), ``value`` (cm) and ``range`` ([low, high], cm).
+
+        Raises
+        ------
+        FitError
+            A measurement beyond the range by more than
+            :attr:`FitSettings.extrapolation_limit` of the range's upper end.
+        """
         lo, hi = self.body_range
         out = []
         for i, f in enumerate(self.body_fields):
@@ -379,9 +583,26 @@ class Fitter:
 
     # -------------------------------------------------------------------- fit
     def fit_weights(self, body: np.ndarray, target: np.ndarray):
-        """Weights (K, T) meeting the dimensions ``target`` (d,) for ``body`` (5,).
+        """The blend weights that meet the dimensions, near the prior's.
 
-        Returns the weights, the prior weights and the iterations used.
+        IRLS on the weighted L1 of the relative residuals plus the prior, with
+        steps of at most :attr:`FitSettings.max_step`, clipped to the bounds.
+
+        Parameters
+        ----------
+        body : (p,) float
+            Body measurements, cm, in ``body_fields`` order (for the prior).
+        target : (d,) float
+            The dimensions to meet, cm, in ``dim_names`` order.
+
+        Returns
+        -------
+        W : (K, T) float
+            The weights with the lowest objective reached.
+        W0 : (K, T) float
+            The prior's weights (:meth:`prior_weights`).
+        iterations : int
+            Iterations used.
         """
         s = self.settings
         W0 = self.prior_weights(body)
@@ -419,14 +640,28 @@ class Fitter:
         Parameters
         ----------
         body : dict
-            Body measurements (cm) by ``body_fields`` name.
+            Body measurements (cm) by ``body_fields`` name; all of them.
         target : dict
-            Tailoring dimensions (cm) by name; every fitted dimension must be there.
+            Tailoring dimensions (cm) by name; every dimension of ``dim_names``
+            must be there, and those of the key rows when the library has the
+            template's rows.
 
         Returns
         -------
-        dict with ``V`` (n, 3) cm, ``weights`` (K, T), ``prior_weights``,
-        ``dimensions`` (measured on ``V``), ``extrapolation`` and ``iterations``.
+        dict
+            ``V`` (n, 3) float, cm, the fitted kimono in its own rows;
+            ``weights`` and ``prior_weights`` (K, T) float; ``dimensions``,
+            name -> cm measured on ``V``; ``extrapolation``, the list of
+            :meth:`check_body`; ``iterations``, int.
+
+        Raises
+        ------
+        FitError
+            A measurement missing from ``body``, or one too far outside the
+            library's range (:meth:`check_body`).
+        RowsError
+            ``target`` lacks a dimension the key rows need (a library with the
+            template's rows).
         """
         missing = [f for f in self.body_fields if f not in body]
         if missing:
@@ -454,20 +689,56 @@ class Fitter:
 
 
 def fit_body(fitter: Fitter, body: dict) -> tuple[dict, dict]:
-    """Sizing then :meth:`Fitter.fit` for one body (cm); returns (result, tailoring dimensions).
+    """Size one body, then fit it (:meth:`Fitter.fit`).
 
     A body without ``yuki`` gets the sizing's 裄 as its measurement.
+
+    Parameters
+    ----------
+    fitter : Fitter
+    body : dict
+        Body measurements, cm, by name.
+
+    Returns
+    -------
+    result : dict
+        :meth:`Fitter.fit`'s.
+    target : dict
+        The body's tailoring dimensions, name -> cm.
+
+    Raises
+    ------
+    SizingError
+        A body the formulas or the bolt cannot serve.
+    FitError
+        As :meth:`Fitter.fit`.
     """
     target = fitter.tailoring(body)
     return fitter.fit({**body, "yuki": body.get("yuki") or target["yuki"]}, target), target
 
 
-#: Arrays of library.npz that fitting reads (:func:`kimono_pipeline.library.build.build_library`).
 def seam_crease(V, F, face_part, V_ref) -> dict:
-    """Dihedral-angle change (degrees) against ``V_ref`` on the edges between two parts and on all edges.
+    """How much the dihedral angles changed against a reference, at the seams and everywhere.
 
     A join that leaves a crease changes the dihedral angles at the seams more
     than anywhere else.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        The mesh, cm.
+    F : (m, 3) int
+        Faces.
+    face_part : (m,) int
+        Part of every face: an edge between faces of two parts is a seam edge.
+    V_ref : (n, 3) float
+        The reference mesh (the library's base), cm.
+
+    Returns
+    -------
+    dict
+        Degrees: ``seam_p95_deg``, ``seam_max_deg`` over the seam edges,
+        ``all_p95_deg``, ``all_max_deg`` over every interior edge.
     """
     F = np.asarray(F, dtype=np.int64)
     he = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
@@ -494,10 +765,20 @@ def seam_crease(V, F, face_part, V_ref) -> dict:
 
 
 def seam_gaps(parts_V: list, seams: dict) -> dict:
-    """Largest distance (cm) between where two parts put their shared seam vertices.
+    """Largest distance between where two parts put their shared seam vertices.
 
-    ``parts_V``: per part an (n, 3) array of that part's own vertex positions;
-    ``seams``: ``(a, b)`` -> vertex indices shared by parts ``a`` and ``b``.
+    Parameters
+    ----------
+    parts_V : list of (n, 3) float
+        Per part, the whole mesh as that part's own weights make it, cm.
+    seams : dict
+        ``(a, b)`` part-index pair -> (k,) int vertex indices shared by parts
+        ``a`` and ``b``.
+
+    Returns
+    -------
+    dict
+        ``(a, b)`` -> the largest gap, cm.
     """
     return {
         (a, b): float(np.linalg.norm(parts_V[a][v] - parts_V[b][v], axis=1).max())
@@ -506,7 +787,20 @@ def seam_gaps(parts_V: list, seams: dict) -> dict:
 
 
 def fit_table(target: dict, achieved: dict, base: dict) -> dict:
-    """The published table's columns per dimension: target, achieved, relative error, base relative error."""
+    """The published table's columns per dimension.
+
+    Parameters
+    ----------
+    target, achieved, base : dict
+        Dimension name -> cm: the body's tailoring dimensions, the fitted mesh's,
+        the base mesh's. Every dimension of ``achieved`` must be in the others.
+
+    Returns
+    -------
+    dict
+        Dimension -> ``target_cm``, ``achieved_cm``, ``rel_error`` and
+        ``base_rel_error`` (relative to the target).
+    """
     out = {}
     for d in achieved:
         out[d] = {
@@ -519,7 +813,18 @@ def fit_table(target: dict, achieved: dict, base: dict) -> dict:
 
 
 def settings_from_config(cfg: dict) -> FitSettings:
-    """FitSettings from config.yaml ``fit:``."""
+    """The fit's settings from config.yaml ``fit:``.
+
+    Parameters
+    ----------
+    cfg : dict
+        Field -> value of :class:`FitSettings`; ``lambda`` is the mapping
+        dimension -> weight (``lambdas``), ``bounds`` a list.
+
+    Returns
+    -------
+    FitSettings
+    """
     kw = dict(cfg)
     if "lambda" in kw:
         kw["lambdas"] = tuple(sorted(kw.pop("lambda").items()))
@@ -529,7 +834,42 @@ def settings_from_config(cfg: dict) -> FitSettings:
 
 
 def run(library_npz, body: dict, out_dir, *, parts: dict, fit: dict, sizing: dict | None = None) -> dict:
-    """Stage ``fit_body``: library + body measurements -> kimono.ply, kimono.glb, fit.json (cm; glb in m)."""
+    """Stage ``fit_body``: library + body measurements -> kimono.ply, kimono.glb, fit.json.
+
+    Parameters
+    ----------
+    library_npz : path
+        library.npz (:func:`kimono_pipeline.library.build.run`).
+    body : dict
+        Body measurements, cm, by name; unknown keys and None values are not fitted.
+    out_dir : path
+        Gets kimono.ply (cm, the template's vertex order), kimono.glb (m) and
+        fit.json.
+    parts : dict
+        config.yaml ``parts:`` (each part's ``measurements``).
+    fit : dict
+        config.yaml ``fit:`` (:func:`settings_from_config`).
+    sizing : dict, optional
+        config.yaml ``sizing:``; its ``bolt_width`` and ``formulas`` are used.
+
+    Returns
+    -------
+    dict
+        fit.json's content: ``unit``, ``body``, ``extrapolation`` (bool) and
+        ``extrapolated_measurements``, ``dimensions`` (:func:`fit_table`),
+        ``rel_error_mean``/``_max`` and ``base_rel_error_mean``/``_max``,
+        ``weights`` and ``prior_weights`` (part -> target -> weight),
+        ``iterations``, ``seam_gap_unblended_cm_max`` (:func:`seam_gaps`, by
+        ``"a|b"``), ``crease`` (:func:`seam_crease`); plus ``fit_ms`` and
+        ``setup_ms``, which fit.json leaves out.
+
+    Raises
+    ------
+    FitError
+        An unreadable library, or a body it cannot fit.
+    SizingError
+        A body the formulas or the bolt cannot serve.
+    """
 
     t0 = time.perf_counter()
     lib = load_library(library_npz)
