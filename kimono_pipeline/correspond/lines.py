@@ -19,7 +19,14 @@ from .settings import HELD_LINES
 
 
 class GarmentLines:
-    """``Corresponder``'s garment lines: set up once per template, targets per fit."""
+    """The garment's lines of :class:`~kimono_pipeline.correspond.solver.Corresponder`:
+    set up once per template, their targets found once per fit iteration.
+
+    A base class of ``Corresponder``, not used alone: it has no constructor of
+    its own, and its methods read the arrays ``Corresponder.__init__`` sets
+    (``V``, ``F``, ``s``, ``openings``, ``on_opening``, ``template_dims``,
+    ``edge_sets``).
+    """
 
     def _init_stretch_groups(self, uv, face_part, part_names) -> None:
         """Cloth parts of another size are the same rectangles, longer or wider:
@@ -41,8 +48,7 @@ class GarmentLines:
         # the ohashori's outer layer changes its height between sizes far more
         # than the bodice above it: faces below ohashori_band_top form groups of
         # their own. Not in the sleeves: the scan loses their bottom, and a lower
-        # sleeve with a stretch of its own followed the fit there (whole
-        # sleeves, 13 shipped scans: 3.85 -> 3.65 mm mean, 8.53 -> 8.18 p95)
+        # sleeve with a stretch of its own would follow the fit there
         sleeves = [i for i, n in enumerate(part_names) if str(n).startswith("sode")]
         sleeve = np.isin(np.asarray(face_part), sleeves)
         band = (self.V[F].mean(axis=1)[:, 1] < self.s.ohashori_band_top) & ~sleeve
@@ -132,9 +138,22 @@ class GarmentLines:
         self.hem_held = np.array(held, dtype=object)
 
     def held_factor(self, dims: dict | None) -> np.ndarray:
-        """(k,) float: the factor on each held edge's template length
-        (``hem_held``) that gives its line the length of ``dims`` (cm,
-        :data:`HELD_LINES`); 1 elsewhere and without dimensions."""
+        """The factor on each held edge's template length that gives its line the
+        length the scan's sizing gives it.
+
+        Parameters
+        ----------
+        dims : dict or None
+            The scan's tailoring dimensions, name -> cm.
+
+        Returns
+        -------
+        (k,) float
+            Per held-length edge (``hem_len``): the ratio of its line's length
+            (:data:`HELD_LINES`) in ``dims`` to the template's, on the edges of
+            :attr:`CorrespondSettings.held_dimensions`; 1 on the others, and
+            everywhere without ``dims`` or the template's dimensions.
+        """
         out = np.ones(len(self.hem_len))
         td = self.template_dims or {}
         for name in np.unique(self.hem_held[self.hem_held != ""]):

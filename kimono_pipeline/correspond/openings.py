@@ -11,15 +11,53 @@ from ..mesh.topology import boundary_loops, vertex_components, vertex_normals
 
 
 def loop_length(P: np.ndarray) -> float:
-    """Length of the closed polyline ``P`` ((k, 3))."""
+    """Length of a closed polyline.
+
+    Parameters
+    ----------
+    P : (k, 3) float
+        Its vertices in order, cm; the last joins the first.
+
+    Returns
+    -------
+    float
+        cm.
+    """
     return float(np.linalg.norm(P - np.roll(P, -1, axis=0), axis=1).sum())
 
 
 def template_openings(V: np.ndarray, F: np.ndarray, face_part: np.ndarray, part_names) -> dict:
     """Name the template's boundary loops by the parts they border.
 
-    Returns ``{name: (k,) int}`` for the names of :data:`OPENINGS` plus
-    ``skirt_top`` (hidden under the ohashori fold, so never a landmark).
+    A loop on one sleeve only is its cuff (when longer than 10 cm: the rounded
+    corner leaves no real opening), one on a sleeve and the body its underarm
+    opening, the one on the ``tomoeri`` the neckline; of the three body loops
+    the lowest is the hem, the one on the neckline's component the fold's edge,
+    the other the skirt's top.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Template vertices, cm, template frame (``sode_L`` on the +x side).
+    F : (m, 3) int
+        Faces.
+    face_part : (m,) int
+        Bolt piece of every face (index into ``part_names``).
+    part_names : sequence of str
+        The pieces' names (``sode_L``, ``sode_R``, ``tomoeri``, ...).
+
+    Returns
+    -------
+    dict
+        Name -> (k,) int, the loop's vertices in order, for the names of
+        :data:`~kimono_pipeline.correspond.settings.OPENINGS` plus ``skirt_top``
+        (hidden under the ohashori fold, so never a landmark).
+
+    Raises
+    ------
+    CorrespondError
+        A template without a neckline and three body loops, or whose fold edge
+        and skirt top are not on the upper body and the skirt.
     """
     names = list(part_names)
     vpart = [set() for _ in range(len(V))]
@@ -55,8 +93,22 @@ def template_openings(V: np.ndarray, F: np.ndarray, face_part: np.ndarray, part_
 
 
 def smooth_loop(P: np.ndarray, sigma: float = 1.0) -> np.ndarray:
-    """Closed polyline ``P`` ((k, 3)) smoothed along its arc length (Gaussian,
-    ``sigma`` cm): a scan's boundary zig-zags by a few mm where it was trimmed."""
+    """A closed polyline smoothed along its arc length.
+
+    A scan's boundary zig-zags by a few mm where it was trimmed.
+
+    Parameters
+    ----------
+    P : (k, 3) float
+        The loop's vertices in order, cm.
+    sigma : float
+        cm: the Gaussian's sigma along the arc length.
+
+    Returns
+    -------
+    (k, 3) float
+        The smoothed vertices, cm.
+    """
     seg = np.linalg.norm(P - np.roll(P, -1, axis=0), axis=1)
     s = np.concatenate([[0.0], np.cumsum(seg)[:-1]])
     total = seg.sum()
@@ -67,15 +119,27 @@ def smooth_loop(P: np.ndarray, sigma: float = 1.0) -> np.ndarray:
 
 
 def loop_gaps(P: np.ndarray, *, window: float = 1.0, step: float = 0.1) -> np.ndarray:
-    """Width of the opening at each vertex of the closed loop ``P`` ((k, 3)):
-    the distance to the nearest point of the loop that runs the other way
+    """Width of an opening at each vertex of its closed loop.
+
+    The distance to the nearest point of the loop that runs the other way
     (tangents more than 120 deg apart), beyond ``window`` of arc length. On a
     slit it is the distance between its two edges; on a circle of radius r,
     sqrt(3) r.
 
+    Parameters
+    ----------
+    P : (k, 3) float
+        The loop's vertices in order, cm.
+    window : float
+        cm of arc length either side of a vertex that are not its other side.
+    step : float
+        cm: the loop is resampled at this arc-length step to find the nearest
+        point.
+
     Returns
     -------
     (k,) float
+        cm; inf where no point of the loop runs the other way.
     """
     Q = np.r_[P, P[:1]]
     s = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(Q, axis=0), axis=1))]
@@ -96,11 +160,35 @@ def loop_gaps(P: np.ndarray, *, window: float = 1.0, step: float = 0.1) -> np.nd
 def scan_boundary_segments(
     V: np.ndarray, F: np.ndarray, *, min_length: float, sigma: float, margin: float = 0.0, normals=None
 ):
-    """Segments ``(a, b)`` ((s, 3) each) of the scan's boundary loops at least
-    ``min_length`` long, each loop smoothed (:func:`smooth_loop`) and moved
-    ``margin`` (cm) outward: across the loop, in the scan's tangent plane, away
-    from the scanned surface. ``normals``: the scan's (k, 3) vertex normals, when
-    the caller has them (:func:`vertex_normals` otherwise)."""
+    """The scan's boundary as segments, each loop smoothed and moved outward.
+
+    Parameters
+    ----------
+    V : (k, 3) float
+        Scan vertices, cm.
+    F : (f, 3) int
+        Scan faces.
+    min_length : float
+        cm: shorter boundary loops are left out.
+    sigma : float
+        cm: the loops' smoothing along their arc length (:func:`smooth_loop`).
+    margin : float
+        cm each loop is moved outward: across the loop, in the scan's tangent
+        plane, away from the scanned surface.
+    normals : (k, 3) float, optional
+        The scan's unit vertex normals, when the caller has them (computed
+        otherwise).
+
+    Returns
+    -------
+    a, b : (s, 3) float
+        Start and end of every segment, cm, loop after loop.
+
+    Raises
+    ------
+    CorrespondError
+        The scan has no boundary loop at least ``min_length`` long.
+    """
     A, B = [], []
     if margin:
         N = vertex_normals(V, F) if normals is None else normals
@@ -126,10 +214,30 @@ def scan_boundary_segments(
 
 
 def label_segments(X, openings: dict, names, seg_a, seg_b, max_distance: float) -> np.ndarray:
-    """Opening index (into ``names``) of every scan boundary segment: the
-    opening whose template loop (at positions ``X``) is nearest, or -1 beyond
-    ``max_distance``. One scan loop may so serve several openings (a hole
-    that reached the fold edge) and an opening may be only partly seen."""
+    """Label every scan boundary segment with the nearest template opening.
+
+    One scan loop may so serve several openings (a hole that reached the fold
+    edge) and an opening may be only partly seen.
+
+    Parameters
+    ----------
+    X : (n, 3) float
+        The template's vertices where they are now, cm.
+    openings : dict
+        Opening name -> (k,) int loop vertices (:func:`template_openings`).
+    names : sequence of str
+        The openings to label with (keys of ``openings``).
+    seg_a, seg_b : (s, 3) float
+        The segments' ends, cm (:func:`scan_boundary_segments`).
+    max_distance : float
+        cm: a segment whose midpoint is farther than this from every loop
+        vertex gets -1.
+
+    Returns
+    -------
+    (s,) int
+        Index into ``names`` of each segment's opening, or -1 (a hole).
+    """
 
     pts = np.concatenate([X[openings[n]] for n in names])
     lab = np.concatenate([np.full(len(openings[n]), i) for i, n in enumerate(names)])
@@ -140,13 +248,29 @@ def label_segments(X, openings: dict, names, seg_a, seg_b, max_distance: float) 
 
 
 def opening_segments(A0, B0, A1, B1, label, names, *, margin: float, margins=()) -> dict:
-    """Each opening's scan boundary segments ``(a, b)`` ((s, 3) each), moved
-    out by the opening's own margin (``margins``: (opening, cm) pairs or a
-    mapping) or else by ``margin`` (cm).
+    """Each opening's scan boundary segments, moved out by the opening's margin.
 
-    ``A0, B0``: the segments where the scan's boundary is, ``A1, B1``: the same
-    moved 1 cm out (:func:`scan_boundary_segments`); ``label`` ((s,) int): the
-    index in ``names`` of each segment's opening (others: none)."""
+    Parameters
+    ----------
+    A0, B0 : (s, 3) float
+        The segments' ends where the scan's boundary is, cm.
+    A1, B1 : (s, 3) float
+        The same moved 1 cm out (:func:`scan_boundary_segments` ``margin=1``).
+    label : (s,) int
+        Index into ``names`` of each segment's opening (others: none;
+        :func:`label_segments`).
+    names : sequence of str
+        The openings.
+    margin : float
+        cm out for the openings ``margins`` does not name.
+    margins : tuple of (str, float) or dict, optional
+        (opening, cm) pairs: the openings' own margins.
+
+    Returns
+    -------
+    dict
+        Opening name -> ``(a, b)``, (s_i, 3) float each, cm.
+    """
     own = dict(margins)
     out = {}
     for i, n in enumerate(names):
@@ -157,7 +281,20 @@ def opening_segments(A0, B0, A1, B1, label, names, *, margin: float, margins=())
 
 
 def closest_on_segments(Q: np.ndarray, A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """Closest point ((q, 3)) to each of ``Q`` on the segments ``A[i]``-``B[i]``."""
+    """The closest point to each query point on a set of segments.
+
+    Parameters
+    ----------
+    Q : (q, 3) float
+        Query points.
+    A, B : (s, 3) float
+        The segments' ends, ``A[i]``-``B[i]``.
+
+    Returns
+    -------
+    (q, 3) float
+        The closest point on any segment, in the units of the input.
+    """
     e = B - A
     ee = np.maximum(np.einsum("ij,ij->i", e, e), 1e-12)
     w = np.clip(np.einsum("qkj,kj->qk", Q[:, None] - A[None], e) / ee, 0.0, 1.0)

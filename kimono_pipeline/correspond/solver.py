@@ -80,20 +80,32 @@ log = logging.getLogger(__name__)
 
 
 class Corresponder(GarmentLines, RestShape):
-    """Precomputed template for :func:`correspond` (cot weights, incidence).
+    """The base template, set up once, to be put into correspondence with scans.
+
+    Everything that depends on the template alone is computed here (cotangent
+    weights, incidence matrices, openings, stretch groups, folds, held edges);
+    :meth:`fit` then deforms it onto one scan.
 
     Parameters
     ----------
     V : (n, 3) float
-        Base template, cm.
+        Base template vertices, cm, template frame.
     F : (m, 3) int
+        Its faces.
     face_part : (m,) int
+        Bolt piece of every face (index into ``part_names``).
     part_names : sequence of str
+        The pieces' names (``sode_L``, ``migoro_R``, ``tomoeri``, ...): they
+        name the openings and the stretch groups.
     uv : (m, 3, 2) float, optional
-        The template's bolt UV (cm): the pieces' stretch groups and folds.
+        The template's bolt UV per face corner, cm: the pieces' stretch groups,
+        key rows and folds. Without it the rest shape is the affine start's
+        shape and the folds have no rows.
     settings : CorrespondSettings, optional
+        Default: ``CorrespondSettings()``.
     template_dims : dict, optional
-        The template's tailoring dimensions (cm).
+        The template's tailoring dimensions, name -> cm: needed for the sized
+        stretch, the key rows, the widths, the centre back and the held lines.
     centre_back : (k, 2) int, optional
         The template's 着丈 edge set (``edges_kitake``): with the scan's
         dimensions, it holds the centre back's length.
@@ -101,6 +113,24 @@ class Corresponder(GarmentLines, RestShape):
         The template's measurement edge sets, dimension -> (k, 2) int: with
         the scan's dimensions, they find the lines of
         :attr:`CorrespondSettings.held_dimensions`.
+
+    Attributes
+    ----------
+    s : CorrespondSettings
+        The settings.
+    openings : dict
+        Opening name -> (k,) int, the template's loop vertices in order
+        (:func:`~kimono_pipeline.correspond.openings.template_openings`).
+    group_name : list of str
+        With ``uv``: the stretch groups' names, ``part``, ``part/skirt`` (the
+        hem's component) or ``part/band`` (the ohashori band).
+
+    Raises
+    ------
+    CorrespondError
+        ``held_dimensions`` not of :data:`HELD_LINES`, a template whose boundary
+        loops are not a kimono's openings, or a ``centre_back`` that is not two
+        chains.
     """
 
     def __init__(
@@ -163,6 +193,17 @@ class Corresponder(GarmentLines, RestShape):
         self.VF = sp.csr_matrix((np.ones(3 * m), (F_.T.ravel(), np.tile(np.arange(m), 3))), shape=(n, m))
 
     def vertex_normals(self, X: np.ndarray) -> np.ndarray:
+        """Area-weighted unit vertex normals of the template's faces on other positions.
+
+        Parameters
+        ----------
+        X : (n, 3) float
+            Positions of the template's vertices, cm.
+
+        Returns
+        -------
+        (n, 3) float
+        """
         return vertex_normals(X, self.F, self.VF)
 
     def _solve_blocks(self, ws, StWS, A, rhs, X0, lu):
@@ -235,11 +276,46 @@ class Corresponder(GarmentLines, RestShape):
         return self.D @ e.transpose(1, 0, 2).reshape(-1, 3)
 
     def fit(self, V: np.ndarray, F: np.ndarray, *, dims: dict | None = None) -> tuple[np.ndarray, dict]:
-        """Deform the template onto scan (``V`` (k, 3) cm, ``F``); returns (X (n, 3), figures).
+        """Deform the template onto one scan.
 
-        ``dims``: the tailoring dimensions (cm) of the scanned kimono, which
-        give the stretch of the pieces :data:`SIZED_STRETCH` names; without
-        them every stretch is measured on the fit.
+        Parameters
+        ----------
+        V : (k, 3) float
+            The registered scan's vertices, cm, template frame
+            (``register_scan``'s output).
+        F : (f, 3) int
+            The scan's faces.
+        dims : dict, optional
+            The tailoring dimensions (name -> cm) of the body the scanned kimono
+            was tailored for. They give the stretch of the pieces
+            :data:`SIZED_STRETCH` names, the key rows, the widths, the centre
+            back's length and the held lines; without them every stretch is
+            measured on the fit and those rows are off.
+
+        Returns
+        -------
+        X : (n, 3) float
+            The template's vertices on the scan, cm, in the template's order.
+        figures : dict
+            ``openings``: per opening found, ``scan_boundary_cm``,
+            ``template_loop_cm`` and ``landmark_residual_cm_mean``;
+            ``openings_used`` (list of str); ``sized_stretch``: stretch group ->
+            [u, v] (None: measured on the fit); ``key_rows_cm``
+            (:func:`~kimono_pipeline.mesh.rows.key_row_depths`, or None);
+            ``landmarks`` (int); ``held_lines_cm``: held dimension -> ``target``
+            and ``fitted`` length, cm, both sides summed; ``surface_distance_cm``
+            (``mean``, ``p95``, ``max`` from the template's vertices to the
+            scan); ``edge_stretch`` (``p5``, ``median``, ``p95`` of each edge's
+            length over the template's).
+
+        Raises
+        ------
+        CorrespondError
+            A scan without boundary, one on which the hem, the fold or the
+            neckline (when they are landmarks) or every opening is missing, or
+            ``dims`` without a dimension the sized stretch or the widths need.
+        RowsError
+            ``dims`` without a dimension the key rows need.
         """
         import open3d as o3d  # noqa: PLC0415 (heavy)
 
@@ -349,8 +425,7 @@ class Corresponder(GarmentLines, RestShape):
         StWS_cb = None
         if cb_on:
             # the bottom vertex is on the fold (a landmark already); the collar
-            # band at the top goes with the collar's edge, which is no landmark
-            # at the back: no row there
+            # band at the top goes with the neckline above it: no row there
             cb_rows = np.flatnonzero(~self.cb_band)[1:]
             cb_idx = self.cb_upper[cb_rows]
             k = len(cb_idx)
@@ -451,9 +526,9 @@ class Corresponder(GarmentLines, RestShape):
 
 def _rotations(S: np.ndarray, iterations: int = 6) -> np.ndarray:
     """Closest rotation to each of ``S`` ((m, 3, 3)): the polar factor by scaled
-    Newton iterations (Higham 1986). On 25 k near-rotations, 6 iterations take
-    25 ms against 65 ms for batched SVD (medians of 7) and agree to 1e-14. Matrices with
-    det <= 0 (a reflection) get the SVD with the sign fixed."""
+    Newton iterations (Higham 1986), which agree with a batched SVD to 1e-14 on
+    near-rotations in less time. Matrices with det <= 0 (a reflection) get the
+    SVD with the sign fixed."""
     Y = np.array(S, dtype=float)
     det = np.einsum("mi,mi->m", Y[:, :, 0], np.cross(Y[:, :, 1], Y[:, :, 2]))
     good = det > 1e-12 * np.einsum("mij,mij->m", Y, Y) ** 1.5

@@ -26,9 +26,50 @@ def correspond(
     centre_back=None,
     edge_sets=None,
 ):
-    """One call: the template's vertices ((n, 3), cm) on scan ``V``, ``F`` and the
-    figures; ``dims``, ``template_dims`` (cm), ``centre_back`` (the template's
-    着丈 edge set) and ``edge_sets`` as in :class:`Corresponder`."""
+    """Put one scan into correspondence with the template, in one call.
+
+    :class:`Corresponder` set up for the template, then :meth:`Corresponder.fit`.
+
+    Parameters
+    ----------
+    template_V : (n, 3) float
+        Base template vertices, cm, template frame.
+    template_F : (m, 3) int
+        Its faces.
+    face_part : (m,) int
+        Bolt piece of every template face (index into ``part_names``).
+    part_names : sequence of str
+        The pieces' names.
+    V : (k, 3) float
+        The registered scan's vertices, cm, template frame.
+    F : (f, 3) int
+        The scan's faces.
+    uv : (m, 3, 2) float, optional
+        The template's bolt UV per face corner, cm.
+    settings : CorrespondSettings, optional
+    dims : dict, optional
+        The scanned kimono's tailoring dimensions, name -> cm.
+    template_dims : dict, optional
+        The template's tailoring dimensions, name -> cm.
+    centre_back : (k, 2) int, optional
+        The template's 着丈 edge set.
+    edge_sets : dict, optional
+        The template's edge sets, dimension -> (k, 2) int.
+
+    Returns
+    -------
+    X : (n, 3) float
+        The template's vertices on the scan, cm.
+    figures : dict
+        As :meth:`Corresponder.fit`.
+
+    Raises
+    ------
+    CorrespondError
+        As :class:`Corresponder` and :meth:`Corresponder.fit`.
+    RowsError
+        ``dims`` without a dimension the key rows need.
+    """
     co = Corresponder(
         template_V,
         template_F,
@@ -44,15 +85,47 @@ def correspond(
 
 
 def run(registered_ply, template_dir, out_ply, out_json, *, body=None, sizing=None, **settings) -> dict:
-    """Stage ``correspond_scan``: registered scan (cm, template frame) -> the
-    template's vertices on it (PLY in the template's vertex order, cm) + figures JSON.
+    """Stage ``correspond_scan``: registered scan -> the template's vertices on it.
 
-    ``body``: the measurements (cm) the scanned kimono was tailored for; its
-    tailoring dimensions (:func:`kimono_pipeline.tailoring.sizing.tailoring_dimensions`
-    with ``sizing``: ``bolt_width``, ``formulas``) give the pieces' stretch.
+    Parameters
+    ----------
+    registered_ply : path
+        The registered scan (cm, template frame).
+    template_dir : path
+        The directory of template.npz (:func:`kimono_pipeline.io.load_template`).
+    out_ply : path
+        Gets the template's vertices on the scan and its faces, in the
+        template's vertex order, cm.
+    out_json : path
+        Gets the figures.
+    body : dict, optional
+        The measurements (cm) the scanned kimono was tailored for; its
+        tailoring dimensions
+        (:func:`kimono_pipeline.tailoring.sizing.tailoring_dimensions` with
+        ``sizing``) give the pieces' stretch and the rows that need them.
+    sizing : dict, optional
+        ``bolt_width`` and ``formulas``.
+    **settings
+        Fields of :class:`CorrespondSettings`, and ``max_surface_distance``
+        (cm, default 0.5): the largest mean distance of the fitted template
+        from the scan.
 
-    Raises :class:`CorrespondError` naming the file when an opening is missing
-    or the fit stays far from the scan; nothing is written then.
+    Returns
+    -------
+    dict
+        The figures written (:meth:`Corresponder.fit`'s, plus ``unit`` and
+        ``vertices``).
+
+    Raises
+    ------
+    CorrespondError
+        Naming the file: an unreadable scan, a missing opening, or a fit that
+        stays farther from the scan than ``max_surface_distance``; nothing is
+        written then.
+    SizingError
+        A ``body`` the formulas or the bolt cannot serve.
+    InputError
+        An unreadable or incomplete template.
     """
 
     _, V, F = load_ply(registered_ply, CorrespondError)

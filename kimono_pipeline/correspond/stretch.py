@@ -16,15 +16,40 @@ from .settings import SIZED_STRETCH
 
 
 class RestShape:
-    """``Corresponder``'s per-face rest shape (stretch of the template's pieces)."""
+    """The per-face rest shape of :class:`~kimono_pipeline.correspond.solver.Corresponder`:
+    the stretch of the template's pieces along and across the bolt.
+
+    A base class of ``Corresponder``, not used alone: it has no constructor of
+    its own, and its methods read the arrays ``Corresponder.__init__`` sets
+    (the stretch groups, key rows and panels of
+    :class:`~kimono_pipeline.correspond.lines.GarmentLines`).
+    """
 
     def _jacobian(self, X: np.ndarray) -> np.ndarray:
         return edge_slots(X, self.F)[:, 1:].transpose(0, 2, 1) @ self.duv_inv  # (m, 3, 2)
 
     def stretch_of_dims(self, dims: dict | None) -> np.ndarray:
-        """(g, 2) float: the u and v stretch of each stretch group that the
-        scan's tailoring dimensions ``dims`` (cm) give (:data:`SIZED_STRETCH`),
-        NaN where they give none (or no ``dims``, template dimensions or UV)."""
+        """The stretch of each stretch group that the scan's tailoring dimensions give.
+
+        Parameters
+        ----------
+        dims : dict or None
+            The scan's tailoring dimensions, name -> cm.
+
+        Returns
+        -------
+        (g, 2) float
+            Per stretch group (``group_name``), the stretch across (u) and along
+            (v) the bolt, scan over template (:data:`SIZED_STRETCH`); NaN where
+            they give none, and everywhere without ``dims``, template dimensions
+            or UV. Without UV, (0, 2).
+
+        Raises
+        ------
+        CorrespondError
+            ``dims`` or the template's dimensions lack one that
+            :data:`SIZED_STRETCH` names.
+        """
         out = np.full((len(self.group_area) if self.uv is not None else 0, 2), np.nan)
         if dims is None or self.uv is None or self.template_dims is None:
             return out
@@ -53,10 +78,15 @@ class RestShape:
         return key_row_knots(self.key_depth, key_row_depths(dims))
 
     def key_row_stretch(self, dims: dict | None) -> tuple[np.ndarray, np.ndarray]:
-        """The stretch along the bolt that the key rows of ``dims`` (cm,
-        :func:`key_row_depths`) give the upper body and the sleeves: each row
-        interval between two key rows takes the length the tailoring gives it,
-        the rows inside it share it evenly.
+        """The stretch along the bolt that the key rows give the upper body and the sleeves.
+
+        Each interval between two key rows (:func:`key_row_depths`) takes the
+        length the tailoring gives it, and the rows inside it share that evenly.
+
+        Parameters
+        ----------
+        dims : dict or None
+            The scan's tailoring dimensions, name -> cm.
 
         Returns
         -------
@@ -66,9 +96,14 @@ class RestShape:
             area-weighted mean of 1 over each stretch group, whose own stretch
             stays as it was (measured on the fit, or sized).
         hems : (k,) float
-            Factor on each hem edge's length (:meth:`_init_hems`): the
-            身八つ口's body side and the sleeve's openings share their lengths
-            out so too.
+            Factor on each held-length edge's template length (``hem_len``,
+            :meth:`_init_hems`): the 身八つ口's body side and the sleeve's
+            openings share their lengths out so too.
+
+        Raises
+        ------
+        RowsError
+            ``dims`` without a dimension the key rows need.
         """
         faces = np.ones(len(self.F))
         hems = np.ones(len(self.hem_len))
@@ -117,12 +152,24 @@ class RestShape:
         skirt's faces within median 1e-5, p95 0.002 of this on every scan; of
         one ratio of their sums, median 0.0017-0.0066).
 
+        Parameters
+        ----------
+        dims : dict or None
+            The scan's tailoring dimensions, name -> cm.
+
         Returns
         -------
         (m,) float
             The u stretch, NaN off those faces, or everywhere without ``dims``,
             template dimensions, UV or key rows, or with
             :attr:`CorrespondSettings.widths` off.
+
+        Raises
+        ------
+        CorrespondError
+            ``dims`` or the template's dimensions lack one of the widths.
+        RowsError
+            ``dims`` without a dimension the key rows need.
         """
         out = np.full(len(self.F), np.nan)
         knots = self._key_row_knots(dims)
@@ -181,10 +228,8 @@ class RestShape:
         or ``sized`` ((g, 2), :meth:`stretch_of_dims`) where that is not NaN;
         the stretch along the bolt times ``rows`` ((m,), :meth:`key_row_stretch`),
         across it ``across`` ((m,), :meth:`width_stretch`) where that is
-        not NaN.
-
-        A stretch linear in the bolt position measured worse (4.35 against
-        4.15 mm on the 11 shipped scans): it follows the fit's own errors.
+        not NaN. One stretch per group: a stretch that varies within a group
+        follows the fit's own errors.
         """
         r = np.linalg.norm(self._jacobian(X), axis=1) / self.J0n  # (m, 2)
         ng = len(self.group_area)
