@@ -37,7 +37,18 @@ BODY_FIELDS = NUMERIC
 
 
 def sha256(path) -> str:
-    """Hex SHA-256 of a file's bytes."""
+    """SHA-256 of a file's bytes.
+
+    Parameters
+    ----------
+    path : path
+        The file.
+
+    Returns
+    -------
+    str
+        The digest, 64 hex digits.
+    """
     h = hashlib.sha256()
     with open(path, "rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):
@@ -46,7 +57,28 @@ def sha256(path) -> str:
 
 
 def load_corresponded(ply, template_F: np.ndarray, *, scan: str) -> np.ndarray:
-    """(n, 3) float vertices of a corresponded PLY; checks the template's topology."""
+    """The vertices of a corresponded scan, checked against the template's topology.
+
+    Parameters
+    ----------
+    ply : path
+        The corresponded PLY (``correspond_scan``'s output), cm.
+    template_F : (m, 3) int
+        The template's faces.
+    scan : str
+        The scan's id, for messages.
+
+    Returns
+    -------
+    (n, 3) float
+        Vertices, cm, in the template's order.
+
+    Raises
+    ------
+    LibraryError
+        An unreadable PLY, or one without the template's vertex count and
+        faces in its order.
+    """
 
     _, V, F = load_ply(ply, LibraryError)
     if (
@@ -62,18 +94,60 @@ def load_corresponded(ply, template_F: np.ndarray, *, scan: str) -> np.ndarray:
 
 
 def measure_3d(V: np.ndarray, edges: dict) -> dict:
-    """Every 3D-measured dimension (cm) of ``V`` along ``edges``; 繰越 and other
-    UV-measured ones are left out (a corresponded scan carries the template's UV)."""
+    """Every 3D-measured dimension of a mesh.
+
+    繰越 and the other UV-measured dimensions are left out: a corresponded scan
+    carries the template's UV.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Vertices, cm, in the template's order.
+    edges : dict
+        Dimension -> (k, 2) int edge set (:func:`~kimono_pipeline.library.edge_sets.load_edge_sets`'s
+        ``edges``).
+
+    Returns
+    -------
+    dict
+        Dimension -> cm, sorted by name.
+    """
     return dimensions(V, {k: e for k, e in sorted(edges.items()) if k not in UV_EDGE_SETS})
 
 
 def check_scan(measured: dict, body: dict, figures: dict, *, accept: dict, scan: str, ply) -> dict:
-    """Accept or reject one corresponded scan; returns the deviations checked.
+    """Accept or reject one corresponded scan.
 
-    ``accept``: ``max_surface_distance`` (cm, mean, from correspond's figures)
-    and ``max_dimension_deviation`` (relative) for each of ``dimensions``,
-    against the sizing formulas applied to the manifest's body measurements.
     A scan filed under the wrong row, or a fit that slid, fails here.
+
+    Parameters
+    ----------
+    measured : dict
+        The scan's dimensions, name -> cm (:func:`measure_3d`).
+    body : dict
+        Its manifest row: the body measurements (cm) of :data:`BODY_FIELDS`.
+    figures : dict
+        ``correspond_scan``'s figures (``surface_distance_cm``).
+    accept : dict
+        ``max_surface_distance`` (cm, mean), ``max_dimension_deviation``
+        (relative) and ``dimensions``, the names checked against the sizing
+        formulas applied to the body.
+    scan : str
+        The scan's id, for messages.
+    ply : path
+        The corresponded PLY, for messages.
+
+    Returns
+    -------
+    dict
+        Per checked dimension: ``measured_cm``, ``sizing_cm`` and ``deviation``
+        (relative to the sizing).
+
+    Raises
+    ------
+    LibraryError
+        The mean surface distance or a checked dimension's deviation is beyond
+        its limit.
     """
 
     surface = figures["surface_distance_cm"]["mean"]
@@ -100,7 +174,38 @@ def check_scan(measured: dict, body: dict, figures: dict, *, accept: dict, scan:
 def run_measure(
     scan: str, row: dict, corresponded_ply, correspond_json, template_dir, edge_sets_npz, out_json, *, accept
 ):
-    """Stage ``measure_scan``: one corresponded scan -> its dimensions JSON (cm)."""
+    """Stage ``measure_scan``: one corresponded scan -> its dimensions JSON.
+
+    Parameters
+    ----------
+    scan : str
+        The scan's id.
+    row : dict
+        Its manifest row (``role`` and the body measurements, cm).
+    corresponded_ply, correspond_json : path
+        ``correspond_scan``'s PLY and figures.
+    template_dir : path
+        The directory of template.npz.
+    edge_sets_npz : path
+        ``build_edge_sets``' npz.
+    out_json : path
+        Gets the figures.
+    accept : dict
+        The limits of :func:`check_scan`.
+
+    Returns
+    -------
+    dict
+        The figures written: ``scan``, ``role``, ``unit``, ``body``,
+        ``dimensions`` (name -> cm), ``checked_against_sizing``
+        (:func:`check_scan`), ``surface_distance_cm_mean`` and
+        ``corresponded_sha256``.
+
+    Raises
+    ------
+    LibraryError
+        An unreadable or mismatched PLY, or a scan :func:`check_scan` rejects.
+    """
 
     t = load_template(template_dir)
     V = load_corresponded(corresponded_ply, t["F"], scan=scan)
@@ -123,9 +228,21 @@ def run_measure(
 
 
 def garment_frame_anchors(template: dict) -> tuple[np.ndarray, np.ndarray]:
-    """The template vertices that fix the garment's own frame: the hem loop
-    ((h,) int) and the back seam ((s,) int, the vertices the two body pieces
-    share)."""
+    """The template vertices that fix the garment's own frame.
+
+    Parameters
+    ----------
+    template : dict
+        :func:`kimono_pipeline.io.load_template`'s arrays.
+
+    Returns
+    -------
+    hem : (h,) int
+        The hem loop's vertices.
+    seam : (s,) int
+        The back seam's: the vertices the two body pieces (``migoro_*``) share;
+        empty unless there are two.
+    """
 
     V, F, fp = template["V"], np.asarray(template["F"]), np.asarray(template["face_part"])
     names = [str(p) for p in template["part_names"]]
@@ -136,19 +253,33 @@ def garment_frame_anchors(template: dict) -> tuple[np.ndarray, np.ndarray]:
 
 
 def to_garment_frame(X: np.ndarray, template: dict, anchors=None) -> tuple[np.ndarray, np.ndarray]:
-    """``X`` ((n, 3) cm, the template's vertex order) moved into the garment's
-    own frame, and the shift ((3,) cm) that did it.
+    """A corresponded scan moved into the garment's own frame.
 
     The registration fits a scan of another size onto the template, so it
     leaves each scan a few millimetres off the frame the kimono stands in;
     the library would take that offset for shape. The garment's own frame:
     the hem at the template's height (the mannequin stands on the floor) and
     the back seam on the template's centre plane (left and right are cut
-    alike). On the 12 shipped targets, how far each scan's registered frame
-    lies from its true frame, relative to the base's (mean over the
-    vertices): 0.47-4.20 mm, 1.94 mean, before; 0.16-2.40, 1.12 mean, after.
-    The rest is rotation and depth, which these anchors do not fix (levelling
-    the cuffs, or the hem's plane, did not help the fit).
+    alike). Over the shipped targets, each scan's frame lies 1.68 mm from its
+    true frame relative to the base's as registered and 1.38 mm in the garment
+    frame (mean over the vertices; docs/results.md). The rest is rotation and
+    depth, which these anchors do not fix.
+
+    Parameters
+    ----------
+    X : (n, 3) float
+        The scan's vertices, cm, in the template's order.
+    template : dict
+        :func:`kimono_pipeline.io.load_template`'s arrays.
+    anchors : tuple, optional
+        :func:`garment_frame_anchors` of ``template``, when the caller has them.
+
+    Returns
+    -------
+    X : (n, 3) float
+        The moved vertices, cm.
+    shift : (3,) float
+        The translation applied, cm (y and, with a back seam, x).
     """
     hem, seam = anchors if anchors is not None else garment_frame_anchors(template)
     V = template["V"]
@@ -187,7 +318,18 @@ def build_library(
 
     Returns
     -------
-    dict of arrays, the members of library.npz (see :func:`run`).
+    dict
+        The members of library.npz but those :func:`run` adds, with ``T``
+        targets, ``d`` dimensions, cm: ``unit``; ``base_V`` (n, 3); ``F``,
+        ``uv_corners``, ``piece`` and ``piece_names`` (the template's);
+        ``face_part`` and ``part_names`` (the parts'); ``target_names`` (T,);
+        ``target_offsets`` (T, n, 3), each target less the base;
+        ``dimension_names`` (d,) and ``dimensions`` (T + 1, d), base first;
+        ``frame_shift`` (T + 1, 3), :func:`to_garment_frame`'s shifts;
+        ``row_shift_max`` (T + 1,), the largest vertex move to the template's
+        rows (zeros without ``dims``); with ``dims``, ``template_dims_json``;
+        ``seam__<a>__<b>``, ``edges__<dimension>`` and
+        ``part_edges__<part>__<dimension>``.
     """
     shift = np.zeros(1 + len(targets))
     if dims is not None:
@@ -237,7 +379,19 @@ def build_library(
 
 
 def load_parts(parts_npz) -> dict:
-    """Read build_parts' npz: ``face_part``, ``part_names`` and ``seams``."""
+    """Read ``build_parts``' npz back.
+
+    Parameters
+    ----------
+    parts_npz : path
+        :func:`kimono_pipeline.library.parts.run`'s npz.
+
+    Returns
+    -------
+    dict
+        ``face_part`` (m,) int; ``part_names``, list of str; ``seams``,
+        ``(a, b)`` part-index pair -> (k,) int vertex indices, sorted by pair.
+    """
     with np.load(parts_npz) as z:
         names = [str(p) for p in z["part_names"]]
         seams = {}
@@ -249,7 +403,25 @@ def load_parts(parts_npz) -> dict:
 
 
 def dimensions_csv(shape_names, roles, bodies: np.ndarray, dim_names, table: np.ndarray) -> str:
-    """One row per shape: name, role, body measurements, dimensions (cm)."""
+    """The library's dimension table as CSV.
+
+    Parameters
+    ----------
+    shape_names, roles : sequence of str
+        Per shape, its id and manifest role.
+    bodies : (s, p) float
+        Per shape, the body measurements of :data:`BODY_FIELDS`, cm.
+    dim_names : sequence of str
+        The dimensions' names, d of them.
+    table : (s, d) float
+        Per shape, its dimensions, cm.
+
+    Returns
+    -------
+    str
+        A header and one row per shape: name, role, body measurements,
+        dimensions (cm, 4 decimals).
+    """
     head = ["shape", "role"] + [f"body_{k}_cm" for k in BODY_FIELDS] + [f"{d}_cm" for d in dim_names]
     rows = [",".join(head)]
     for name, role, body, dims in zip(shape_names, roles, bodies, table, strict=True):
@@ -288,6 +460,20 @@ def run(
 
     Everything is built in memory first and written file by file atomically, so
     a failure leaves no new file half-written.
+
+    Returns
+    -------
+    dict
+        library.json's content: ``unit``, ``base``, ``targets``, ``vertices``,
+        ``faces``, ``parts``, ``dimensions`` (shape -> name -> cm),
+        ``frame_shift_cm``, ``row_shift_cm_max``, ``offset_cm_max`` and
+        ``input_sha256``.
+
+    Raises
+    ------
+    LibraryError
+        A base scan that is no manifest row, a measure_scan JSON made from
+        another PLY than the one given, or a PLY without the template's topology.
     """
 
     out = Path(out_dir)

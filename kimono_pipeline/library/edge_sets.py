@@ -21,7 +21,18 @@ from ..tailoring.constants import EDGE_SET_TEMPLATE_RTOL
 
 
 def mesh_edges(F: np.ndarray) -> np.ndarray:
-    """(e, 2) int: the unique undirected edges of ``F``, each row sorted."""
+    """The unique undirected edges of a mesh.
+
+    Parameters
+    ----------
+    F : (m, 3) int
+        Faces.
+
+    Returns
+    -------
+    (e, 2) int
+        Each edge once, its row sorted, rows in lexicographic order.
+    """
     F = np.asarray(F, dtype=np.int64)
     return np.unique(np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1), axis=0)
 
@@ -32,7 +43,24 @@ def _edge_keys(E: np.ndarray, n: int) -> np.ndarray:
 
 
 def edge_face_parts(F: np.ndarray, face_part: np.ndarray, n: int, edges: np.ndarray) -> np.ndarray:
-    """(k, n_parts) int: how many faces of each part touch each of ``edges``."""
+    """How many faces of each part touch each of some edges.
+
+    Parameters
+    ----------
+    F : (m, 3) int
+        Faces.
+    face_part : (m,) int
+        Part of every face.
+    n : int
+        Vertex count.
+    edges : (k, 2) int
+        The edges, either orientation.
+
+    Returns
+    -------
+    (k, p) int
+        Faces of each part (``p = face_part.max() + 1``) at each edge.
+    """
     F = np.asarray(F, dtype=np.int64)
     he = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
     hp = np.tile(face_part, 3)
@@ -49,8 +77,26 @@ def edge_face_parts(F: np.ndarray, face_part: np.ndarray, n: int, edges: np.ndar
 
 
 def check_paths(name: str, edges: np.ndarray, F: np.ndarray, n: int) -> None:
-    """Raise :class:`EdgeSetError` unless ``edges`` are template edges forming
-    simple paths (no vertex on more than two of them, no repeated edge)."""
+    """Check that an edge set is made of template edges forming simple paths.
+
+    Parameters
+    ----------
+    name : str
+        The dimension's name, for messages.
+    edges : (k, 2) int
+        The edge set.
+    F : (m, 3) int
+        The template's faces.
+    n : int
+        The template's vertex count.
+
+    Raises
+    ------
+    EdgeSetError
+        An empty or misshapen array, a vertex index out of range, a repeated
+        edge, an edge that is not the template's, or a vertex on more than two
+        of the edges.
+    """
     edges = np.asarray(edges, dtype=np.int64)
     if edges.ndim != 2 or edges.shape[1] != 2 or len(edges) == 0:
         raise EdgeSetError(f"edge set {name!r}: expected a (k, 2) array with k > 0, got shape {edges.shape}")
@@ -80,11 +126,13 @@ def build_edge_sets(V, F, definitions: dict, face_part, part_names, carried: dic
     V : (n, 3) float
         Template vertices, cm.
     F : (m, 3) int
+        Template faces.
     definitions : dict
         Dimension -> (k, 2) int template edges along its measuring line.
     face_part : (m,) int
         Part of every face (:func:`kimono_pipeline.library.parts.build_parts`).
     part_names : sequence of str
+        The parts' names, in ``face_part``'s order.
     carried : dict
         Part name -> the dimensions it carries (config.yaml ``parts.<name>.dimensions``).
 
@@ -140,7 +188,31 @@ def build_edge_sets(V, F, definitions: dict, face_part, part_names, carried: dic
 
 def template_check(V, edges: dict, template_dims: dict, *, rel_tol: float = EDGE_SET_TEMPLATE_RTOL) -> dict:
     """Every 3D edge set measured on the template against the template's own
-    tailoring dimension; raises :class:`EdgeSetError` beyond ``rel_tol``."""
+    tailoring dimension.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Template vertices, cm.
+    edges : dict
+        Dimension -> (k, 2) int edge set; the UV-measured ones are left out.
+    template_dims : dict
+        The template's tailoring dimensions, name -> cm.
+    rel_tol : float
+        The largest relative error accepted.
+
+    Returns
+    -------
+    dict
+        Per 3D dimension: ``template_cm`` (measured), ``dimension_cm`` and
+        ``rel_error``.
+
+    Raises
+    ------
+    EdgeSetError
+        An edge set with no tailoring dimension of its name, or one measuring
+        more than ``rel_tol`` off it.
+    """
     measured = dimensions(V, {k: e for k, e in edges.items() if k not in UV_EDGE_SETS})
     out = {}
     for name, value in sorted(measured.items()):
@@ -157,7 +229,19 @@ def template_check(V, edges: dict, template_dims: dict, *, rel_tol: float = EDGE
 
 
 def load_edge_sets(path) -> dict:
-    """Read :func:`run`'s npz back: ``{"edges": {...}, "part_edges": {(part, dim): ...}}``."""
+    """Read :func:`run`'s npz back.
+
+    Parameters
+    ----------
+    path : path
+        edge_sets.npz.
+
+    Returns
+    -------
+    dict
+        ``"edges"``: dimension -> (k, 2) int; ``"part_edges"``: ``(part,
+        dimension)`` -> (k, 2) int.
+    """
     out = {"edges": {}, "part_edges": {}}
     with np.load(path) as z:
         for k in z.files:
@@ -170,7 +254,34 @@ def load_edge_sets(path) -> dict:
 
 
 def run(template_dir, parts_npz, out_npz, out_json, *, parts: dict) -> dict:
-    """Stage ``build_edge_sets``: template + parts -> edge_sets.npz + figures JSON."""
+    """Stage ``build_edge_sets``: template + parts -> edge_sets.npz + figures JSON.
+
+    Parameters
+    ----------
+    template_dir : path
+        The directory of template.npz, whose ``edges_<dimension>`` arrays are the
+        measuring lines.
+    parts_npz : path
+        ``build_parts``' npz.
+    out_npz, out_json : path
+        Get the edge sets (``edges__<dimension>``,
+        ``part_edges__<part>__<dimension>``) and the figures.
+    parts : dict
+        config.yaml ``parts:`` (each part's ``dimensions``).
+
+    Returns
+    -------
+    dict
+        The figures written: ``unit``, ``template`` (:func:`template_check`),
+        ``uv_measured``, ``edge_set_scale`` and ``parts`` (part -> dimension ->
+        edge count).
+
+    Raises
+    ------
+    EdgeSetError
+        Naming the template: no measuring lines, or any error of
+        :func:`build_edge_sets` or :func:`template_check`.
+    """
 
     t = load_template(template_dir)
     with np.load(parts_npz) as z:

@@ -20,12 +20,29 @@ from ..errors import PartsError
 from ..io import load_template, write_json, write_npz
 from ..mesh.topology import vertex_components
 
+#: The layers a part may be limited to: ``any`` (the pieces' every face), the
+#: ``upper`` body or the ``skirt`` (:func:`face_layers`).
 LAYERS = ("any", "upper", "skirt")
 
 
 def face_layers(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """(m,) bool: True for faces of the skirt, the connected component holding
-    the template's lowest vertex (the hem); the upper body hangs over it."""
+    """Which faces are the skirt's.
+
+    The skirt is the connected component holding the template's lowest vertex
+    (the hem); the upper body hangs over it.
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        Template vertices, cm (y up).
+    F : (m, 3) int
+        Template faces.
+
+    Returns
+    -------
+    (m,) bool
+        True for the skirt's faces.
+    """
     comp = vertex_components(F, len(V))
     return comp[F[:, 0]] == comp[int(np.argmin(V[:, 1]))]
 
@@ -38,9 +55,11 @@ def build_parts(V, F, face_piece, piece_names, definitions: dict, *, key: str = 
     V : (n, 3) float
         Template vertices, cm.
     F : (m, 3) int
+        Template faces.
     face_piece : (m,) int
         Bolt piece of every face (index into ``piece_names``).
     piece_names : sequence of str
+        The bolt pieces' names.
     definitions : dict
         Part name -> ``{"pieces": [...], "layer": "any"|"upper"|"skirt",
         "measurements": [...], "dimensions": [...]}`` (config.yaml ``parts:``).
@@ -93,7 +112,23 @@ def build_parts(V, F, face_piece, piece_names, definitions: dict, *, key: str = 
 
 
 def seam_vertices(F: np.ndarray, face_part: np.ndarray, n: int) -> dict:
-    """``(a, b)`` -> sorted vertex indices on faces of both part ``a`` and part ``b``."""
+    """The vertices shared by the faces of two parts, for every pair of parts.
+
+    Parameters
+    ----------
+    F : (m, 3) int
+        Faces.
+    face_part : (m,) int
+        Part of every face.
+    n : int
+        Vertex count.
+
+    Returns
+    -------
+    dict
+        ``(a, b)`` part-index pair (a < b) -> sorted (k,) int vertex indices on
+        faces of both; pairs that share none are left out.
+    """
     k = int(face_part.max()) + 1
     on = np.zeros((n, k), dtype=bool)
     for c in range(3):
@@ -108,7 +143,28 @@ def seam_vertices(F: np.ndarray, face_part: np.ndarray, n: int) -> dict:
 
 
 def run(template_dir, out_npz, out_json, *, parts: dict) -> dict:
-    """Stage ``build_parts``: template -> parts.npz (face labels, seams) + figures JSON."""
+    """Stage ``build_parts``: template -> parts.npz (face labels, seams) + figures JSON.
+
+    Parameters
+    ----------
+    template_dir : path
+        The directory of template.npz.
+    out_npz, out_json : path
+        Get ``face_part``, ``part_names`` and ``seam__<a>__<b>``, and the figures.
+    parts : dict
+        config.yaml ``parts:`` (:func:`build_parts` ``definitions``).
+
+    Returns
+    -------
+    dict
+        The figures written: ``unit``, ``faces_per_part``, ``seam_vertices``
+        (``"a|b"`` -> count) and ``parts`` (the definitions).
+
+    Raises
+    ------
+    PartsError
+        As :func:`build_parts`.
+    """
 
     t = load_template(template_dir)
     face_part, names, seams = build_parts(t["V"], t["F"], t["face_part"], t["part_names"], parts)
