@@ -34,6 +34,7 @@ RENDER_NAMES = [
     for state in ("before", "after")
     for view in ("front", "back")
 ]
+#: the bolt layouts shown per body, in this order (render.run writes them)
 LAYOUT_NAMES = ["bolt_check_before", "bolt_check_after"]
 #: benchmarks/figures/<name>.json shown, in this order (benchmarks/save_figures.py writes them)
 FIGURE_NAMES = ("run_all", "correspond", "fit", "fit_truth_library", "texture", "uv_floor", "serve")
@@ -91,7 +92,26 @@ def _read_json(path) -> dict:
 
 
 def scans_section(summary_tsv, stage_jsons: dict) -> str:
-    """``stage_jsons[scan_id]`` maps ``clean``/``register``/``correspond``/``measure`` to a JSON path."""
+    """The report's scans section: the scan summary and each scan's stage figures.
+
+    Parameters
+    ----------
+    summary_tsv : path
+        ``summarize_scans``' table, shown as it is.
+    stage_jsons : dict
+        Scan id -> ``clean``/``register``/``correspond``/``measure`` -> the
+        stage's JSON path.
+
+    Returns
+    -------
+    str
+        HTML; surface distances in mm, the rest as the stages give them.
+
+    Raises
+    ------
+    InputError
+        A stage JSON that cannot be read.
+    """
     with open(summary_tsv, newline="") as f:
         summary = list(csv.DictReader(f, delimiter="\t"))
     header = list(summary[0]) if summary else []
@@ -149,6 +169,25 @@ def scans_section(summary_tsv, stage_jsons: dict) -> str:
 
 
 def library_section(dimensions_csv, library_json) -> str:
+    """The report's library section: the library's dimension table.
+
+    Parameters
+    ----------
+    dimensions_csv : path
+        ``build_library``'s dimensions.csv (cm), shown as it is.
+    library_json : path
+        ``build_library``'s library.json (its ``base``).
+
+    Returns
+    -------
+    str
+        HTML.
+
+    Raises
+    ------
+    InputError
+        A library.json that cannot be read.
+    """
     with open(dimensions_csv, newline="") as f:
         rows = list(csv.reader(f))
     lib = _read_json(library_json)
@@ -161,6 +200,34 @@ def library_section(dimensions_csv, library_json) -> str:
 
 
 def body_section(name: str, fit_json, metrics_json, render_dir) -> str:
+    """The report's section of one fitted body.
+
+    The published table's columns (a relative error within 0.5 % is marked
+    ok), the extrapolation flag, the texture metrics of every UV state, the
+    renders (:data:`RENDER_NAMES`) and the bolt layouts (:data:`LAYOUT_NAMES`),
+    embedded.
+
+    Parameters
+    ----------
+    name : str
+        The body's name.
+    fit_json : path
+        ``fit_body``'s fit.json.
+    metrics_json : path
+        ``correct_texture``'s metrics.json.
+    render_dir : path
+        ``render_texture``'s directory of PNGs.
+
+    Returns
+    -------
+    str
+        HTML; lengths in cm, the cloth relaxation's moves in mm.
+
+    Raises
+    ------
+    InputError
+        A fit.json or metrics.json that cannot be read.
+    """
     fit = _read_json(fit_json)
     met = _read_json(metrics_json)
     rows, classes = [], []
@@ -239,6 +306,25 @@ def body_section(name: str, fit_json, metrics_json, render_dir) -> str:
 
 
 def figures_section(figure_jsons) -> str:
+    """The report's section of the truth comparisons and benchmark figures.
+
+    Parameters
+    ----------
+    figure_jsons : sequence of path
+        ``benchmarks/figures/*.json`` records (``benchmarks/save_figures.py``:
+        ``name``, ``about``, ``command``, ``commit``, ``date``, ``figures``,
+        ``stdout``).
+
+    Returns
+    -------
+    str
+        HTML: per record, its figures and its full output.
+
+    Raises
+    ------
+    InputError
+        A record that cannot be read.
+    """
     parts = [
         "<h2 id=figures>Truth comparisons and benchmarks</h2>",
         "<p>Measured by the benchmark scripts against the generator's ground truth (which the pipeline never "
@@ -267,12 +353,27 @@ def build_report(*, summary_tsv, stage_jsons, dimensions_csv, library_json, bodi
 
     Parameters
     ----------
+    summary_tsv : path
+        ``summarize_scans``' table.
     stage_jsons : dict
         scan id -> {"clean", "register", "correspond", "measure"} -> JSON path.
+    dimensions_csv, library_json : path
+        ``build_library``'s dimensions.csv and library.json.
     bodies : dict
         body name -> {"fit", "metrics", "renders"}: fit.json, metrics.json, render directory.
     figure_jsons : list of path
         ``benchmarks/figures/*.json`` records.
+
+    Returns
+    -------
+    str
+        One self-contained HTML page, images embedded; the same inputs give the
+        same text.
+
+    Raises
+    ------
+    InputError
+        An input JSON that cannot be read.
     """
     nav = "".join(
         f'<a href="#{a}">{html.escape(t)}</a>'
@@ -295,7 +396,25 @@ def build_report(*, summary_tsv, stage_jsons, dimensions_csv, library_json, bodi
 
 
 def run(*, summary_tsv, stage_jsons, dimensions_csv, library_json, bodies, figure_jsons, out_html) -> int:
-    """Write the report page atomically; returns its size in bytes."""
+    """Write the report page atomically.
+
+    Parameters
+    ----------
+    summary_tsv, stage_jsons, dimensions_csv, library_json, bodies, figure_jsons
+        As :func:`build_report`.
+    out_html : path
+        The page written.
+
+    Returns
+    -------
+    int
+        The page's size in bytes (UTF-8).
+
+    Raises
+    ------
+    InputError
+        An input JSON that cannot be read; nothing is written then.
+    """
     text = build_report(
         summary_tsv=summary_tsv,
         stage_jsons=stage_jsons,
@@ -309,9 +428,31 @@ def run(*, summary_tsv, stage_jsons, dimensions_csv, library_json, bodies, figur
 
 
 def inputs_from_results(results_dir, figures_dir, body_names=None) -> dict:
-    """The keyword arguments of :func:`run` for a results directory laid out by the workflow
-    (scan ids from the summary table; ``body_names`` in config.yaml's order, by default
-    every body in ``fit_body/``)."""
+    """The keyword arguments of :func:`run` for a results directory laid out by the workflow.
+
+    Parameters
+    ----------
+    results_dir : path
+        The workflow's results directory; the scan ids come from its summary
+        table.
+    figures_dir : path
+        ``benchmarks/figures``.
+    body_names : sequence of str, optional
+        The bodies, in config.yaml's order; by default every body in
+        ``fit_body/``, sorted.
+
+    Returns
+    -------
+    dict
+        ``summary_tsv``, ``stage_jsons``, ``dimensions_csv``, ``library_json``,
+        ``bodies`` and ``figure_jsons`` (all but ``out_html``).
+
+    Raises
+    ------
+    FileNotFoundError
+        No scan summary, or any other input missing (the first is named, with
+        how many are missing).
+    """
     r = Path(results_dir)
     summary = r / "summarize_scans/summary.tsv"
     if not summary.exists():
@@ -356,6 +497,17 @@ def inputs_from_results(results_dir, figures_dir, body_names=None) -> dict:
 
 
 def figure_jsons(figures_dir) -> list[Path]:
-    """The files of :data:`FIGURE_NAMES` in ``figures_dir``, in that order; one not
-    measured yet (a first run) is left out."""
+    """The benchmark figure files that exist, in :data:`FIGURE_NAMES` order.
+
+    Parameters
+    ----------
+    figures_dir : path
+        ``benchmarks/figures``.
+
+    Returns
+    -------
+    list of Path
+        ``<figures_dir>/<name>.json`` per name of :data:`FIGURE_NAMES`; one not
+        measured yet (a first run) is left out.
+    """
     return [f for n in FIGURE_NAMES if (f := Path(figures_dir) / f"{n}.json").exists()]
