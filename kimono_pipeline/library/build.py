@@ -441,7 +441,11 @@ def run(
     *,
     sizing: dict | None = None,
 ):
-    """Stage ``build_library``.
+    """Stage ``build_library``: the corresponded scans -> library.npz, library.glb,
+    dimensions.csv and library.json.
+
+    Everything is built in memory first and written file by file atomically, so
+    a failure leaves no new file half-written.
 
     Parameters
     ----------
@@ -451,15 +455,17 @@ def run(
         Id of the base row.
     plys, measures : dict
         Scan id -> corresponded PLY, and -> its measure_scan JSON.
+    template_dir : path
+        The directory of template.npz.
+    parts_npz, edge_sets_npz : path
+        ``build_parts``' and ``build_edge_sets``' npz.
     out_dir : path
-        Gets library.npz, library.glb, dimensions.csv and library.json.
+        Gets library.npz (cm), library.glb (m, one morph target per target),
+        dimensions.csv and library.json.
     sizing : dict, optional
         :func:`kimono_pipeline.tailoring.sizing.sizing_options`: with it, every scan is
         moved to the template's rows by its body's key rows
         (:func:`build_library` ``dims``).
-
-    Everything is built in memory first and written file by file atomically, so
-    a failure leaves no new file half-written.
 
     Returns
     -------
