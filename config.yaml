@@ -26,6 +26,8 @@ register:
   min_fitness: 0.6           # below: the job fails and says why
   max_rmse: 1.2              # inlier RMSE above: the job fails and says why
   max_tilt_deg: 20.0         # the kimono hangs plumb: a larger tilt is a scan on its side (set up: in meta.yaml)
+  min_up_ratio: 1.8          # without up: in meta.yaml, the sleeves/skirt width ratio that tells the up axis
+  min_up_margin: 1.5         # ... and how far it must beat the next axis
 
 # correspond_scan: the base template deformed onto each registered scan, cm
 # (the correspondence's settings class, CorrespondSettings, has the rest of the knobs)
@@ -34,7 +36,8 @@ correspond:
   reject: [3.0, 3.0, 2.5, 2.0, 1.5]  # far-match distance per level
   iterations: 6                      # per level
   landmark_openings: [hem, fold, neck, cuff_L, cuff_R, underarm_L, underarm_R]
-  max_surface_distance: 0.5          # mean; above: the job fails (not this garment)
+  max_surface_distance: 0.5          # mean of the scan from the fit; above: the job fails (not this garment)
+  min_coverage: 0.6                  # share of the template within 1 cm of the scan; below: too little scanned
   boundary_margin: 0.1               # the scanner's open edges end this short of the cloth's edge
   opening_margins: {hem: 0.0, fold: 0.15}  # ... but the hem's runs on past it, the fold's falls shorter
   landmark_normal: 0.0               # the openings' pull off the surface (a scanned edge curls in): 0-1
@@ -79,7 +82,7 @@ parts:
 # its manifest row (a scan filed under another body fails here, naming itself)
 library:
   accept:
-    max_surface_distance: 0.15       # cm, mean
+    max_surface_distance: 0.15       # cm, mean distance of the scan from its corresponded template
     dimensions: [kitake, yuki, sodetake, maehaba, ushirohaba]
     max_dimension_deviation: 0.06    # relative
 

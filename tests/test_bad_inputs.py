@@ -415,7 +415,7 @@ def library_scan_of_wrong_topology(tmp, _):
     for line in GOOD.splitlines()[1:]:
         sid = line.split("\t")[0]
         (src / f"{sid}.ply").write_bytes(b"")
-        (src / f"{sid}.json").write_text('{"surface_distance_cm": {"mean": 0.05}}\n')
+        (src / f"{sid}.json").write_text('{"scan_to_template_cm": {"mean": 0.05}}\n')
     t = load_template(TEMPLATE)
     write_ply(src / "base_9AR.ply", t["V"][:-1], t["F"][:-10])
     out = tmp / "library"

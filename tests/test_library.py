@@ -273,7 +273,7 @@ def test_scan_filed_under_another_body_is_rejected(template, built):
     V = template["V"]
     measured = library.measure_3d(V, built["sets"]["edges"])
     accept = yaml.safe_load((ROOT / "config.yaml").read_text())["library"]["accept"]
-    figures = {"surface_distance_cm": {"mean": 0.05}}
+    figures = {"scan_to_template_cm": {"mean": 0.05}}
     right = {"height": 158, "bust": 83, "waist": 64, "hip": 91, "yuki": 65}
     library.check_scan(measured, right, figures, accept=accept, scan="base", ply="b.ply")
     wrong = {"height": 148, "bust": 80, "waist": 61, "hip": 87, "yuki": 61}
@@ -281,8 +281,8 @@ def test_scan_filed_under_another_body_is_rejected(template, built):
         library.LibraryError, match=r"b.ply \(scan base\): rejected: kitake measures 131.2 cm"
     ):
         library.check_scan(measured, wrong, figures, accept=accept, scan="base", ply="b.ply")
-    far = {"surface_distance_cm": {"mean": 0.4}}
-    with pytest.raises(library.LibraryError, match="rejected: mean surface distance 0.400 cm"):
+    far = {"scan_to_template_cm": {"mean": 0.4}}
+    with pytest.raises(library.LibraryError, match="rejected: the scan lies 0.400 cm from the corresponded"):
         library.check_scan(measured, right, far, accept=accept, scan="base", ply="b.ply")
 
 

@@ -303,7 +303,9 @@ class Corresponder(GarmentLines, RestShape):
             [u, v] (None: measured on the fit); ``key_rows_cm``
             (:func:`~kimono_pipeline.mesh.rows.key_row_depths`, or None);
             ``landmarks`` (int); ``held_lines_cm``: held dimension -> ``target``
-            and ``fitted`` length, cm, both sides summed; ``surface_distance_cm``
+            and ``fitted`` length, cm, both sides summed; ``scan_to_template_cm``
+            (each scan vertex's distance to the fitted template) and ``coverage``
+            (the share of template vertices within 1 cm of the scan); ``surface_distance_cm``
             (``mean``, ``p95``, ``max`` from the template's vertices to the
             scan); ``edge_stretch`` (``p5``, ``median``, ``p95`` of each edge's
             length over the template's).
@@ -347,16 +349,16 @@ class Corresponder(GarmentLines, RestShape):
         # labelled boundary, relabel: first the body's openings (the sleeves
         # differ most between sizes), then all
         body = [n for n in wanted if n in ("hem", "fold", "neck")]
-        for names, dist in zip((body, wanted, wanted), s.label_distance, strict=True):
-            label = label_segments(X, self.openings, [*names, "skirt_top"], seg_a, seg_b, dist)
-            segs = {n: (seg_a[label == i], seg_b[label == i]) for i, n in enumerate(names)}
-            found = [n for n in names if len(segs[n][0]) >= s.min_opening_segments]
-            if not found:
+        for labelled, dist in zip((body, wanted, wanted), s.label_distance, strict=True):
+            # label indexes `labelled`; the openings found are those with enough segments
+            label = label_segments(X, self.openings, [*labelled, "skirt_top"], seg_a, seg_b, dist)
+            segs = {n: (seg_a[label == i], seg_b[label == i]) for i, n in enumerate(labelled)}
+            names = [n for n in labelled if len(segs[n][0]) >= s.min_opening_segments]
+            if not names:
                 raise CorrespondError(
-                    f"no scan boundary lies along any of the openings {names} "
+                    f"no scan boundary lies along any of the openings {labelled} "
                     "(a kimono has hem, fold and neckline)"
                 )
-            names = found
             idx = np.concatenate([self.openings[n] for n in names])
             for _ in range(s.affine_iterations):
                 q = np.concatenate([closest_on_segments(X[self.openings[n]], *segs[n]) for n in names])
@@ -364,7 +366,14 @@ class Corresponder(GarmentLines, RestShape):
                 M, *_ = np.linalg.lstsq(A_all[idx[ok]], q[ok], rcond=None)
                 X = A_all @ M
         segs = opening_segments(
-            seg_a0, seg_b0, seg_a1, seg_b1, label, names, margin=s.boundary_margin, margins=s.opening_margins
+            seg_a0,
+            seg_b0,
+            seg_a1,
+            seg_b1,
+            label,
+            labelled,
+            margin=s.boundary_margin,
+            margins=s.opening_margins,
         )
         for need in ("hem", "fold", "neck"):
             if need in wanted and need not in names:
@@ -484,6 +493,12 @@ class Corresponder(GarmentLines, RestShape):
             )  # fmt: skip
         ans = scene.compute_closest_points(o3d.core.Tensor(X.astype(np.float32)))
         dist = np.linalg.norm(ans["points"].numpy() - X, axis=1)
+        # the other way: how well the fitted template explains the scan (a hole in
+        # the scan does not count here, a surface that is no part of this garment does)
+        fitted = o3d.t.geometry.RaycastingScene()
+        fitted.add_triangles(o3d.core.Tensor(X.astype(np.float32)), o3d.core.Tensor(self.F.astype(np.uint32)))
+        back = fitted.compute_closest_points(o3d.core.Tensor(V.astype(np.float32)))
+        dist_back = np.linalg.norm(back["points"].numpy() - V, axis=1)
         final = landmarks(X, s.label_distance[-1])
         res = np.linalg.norm(X[lm_idx] - final, axis=1)
         off = np.cumsum([0] + [len(p) for p in parts])
@@ -508,6 +523,9 @@ class Corresponder(GarmentLines, RestShape):
             # each held line, both sides: the length the sizing gives it and the fit's
             "held_lines_cm": self._held_lengths(X, hem_len),
             "surface_distance_cm": _stats(dist),
+            "scan_to_template_cm": _stats(dist_back),
+            # the share of the template's vertices on the scan (within 1 cm): what it saw
+            "coverage": float((dist <= 1.0).mean()),
             "edge_stretch": _edge_stretch(self.V, X, self.F),
         }
         return X, figures

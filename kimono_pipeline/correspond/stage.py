@@ -106,9 +106,10 @@ def run(registered_ply, template_dir, out_ply, out_json, *, body=None, sizing=No
     sizing : dict, optional
         ``bolt_width`` and ``formulas``.
     **settings
-        Fields of :class:`CorrespondSettings`, and ``max_surface_distance``
-        (cm, default 0.5): the largest mean distance of the fitted template
-        from the scan.
+        Fields of :class:`CorrespondSettings`, ``max_surface_distance`` (cm,
+        default 0.5): the largest mean distance of the scan from the fitted
+        template, and ``min_coverage`` (default 0.6): the least share of the
+        template's vertices within 1 cm of the scan.
 
     Returns
     -------
@@ -119,9 +120,9 @@ def run(registered_ply, template_dir, out_ply, out_json, *, body=None, sizing=No
     Raises
     ------
     CorrespondError
-        Naming the file: an unreadable scan, a missing opening, or a fit that
-        stays farther from the scan than ``max_surface_distance``; nothing is
-        written then.
+        Naming the file: an unreadable scan, a missing opening, a scan farther
+        from the fit than ``max_surface_distance`` (not this garment) or one that
+        covers less of it than ``min_coverage``; nothing is written then.
     SizingError
         A ``body`` the formulas or the bolt cannot serve.
     InputError
@@ -132,6 +133,7 @@ def run(registered_ply, template_dir, out_ply, out_json, *, body=None, sizing=No
     t = load_template(template_dir)
     TV, TF, fp, names, uv = t["V"], t["F"], t["face_part"], t["part_names"], t["uv_corners"]
     max_mean = settings.pop("max_surface_distance", 0.5)
+    min_coverage = settings.pop("min_coverage", 0.6)
     dims = None
     if body is not None:
         dims = body_dimensions(body, **(sizing or {}))
@@ -152,10 +154,17 @@ def run(registered_ply, template_dir, out_ply, out_json, *, body=None, sizing=No
         )
     except CorrespondError as exc:
         raise CorrespondError(f"{registered_ply}: {exc}") from None
-    if fig["surface_distance_cm"]["mean"] > max_mean:
+    # this garment: the fitted template explains the scan (the scan's holes, a
+    # scanner's occlusions, are no reason to refuse it) and covers enough of it
+    if fig["scan_to_template_cm"]["mean"] > max_mean:
         raise CorrespondError(
-            f"{registered_ply}: the fitted template stays {fig['surface_distance_cm']['mean']:.2f} cm "
-            f"from the scan on average (at most {max_mean} cm): not this garment"
+            f"{registered_ply}: the scan lies {fig['scan_to_template_cm']['mean']:.2f} cm from the fitted "
+            f"template on average (at most {max_mean} cm): not this garment"
+        )
+    if fig["coverage"] < min_coverage:
+        raise CorrespondError(
+            f"{registered_ply}: the scan covers {100 * fig['coverage']:.0f} % of the fitted template "
+            f"(at least {100 * min_coverage:.0f} %): too little of the garment was scanned"
         )
     fig["unit"] = "cm"
     fig["vertices"] = int(len(X))

@@ -150,11 +150,12 @@ def check_scan(measured: dict, body: dict, figures: dict, *, accept: dict, scan:
         its limit.
     """
 
-    surface = figures["surface_distance_cm"]["mean"]
+    # the scan's distance from the fit: a hole in the scan (an occlusion) does not count
+    surface = figures["scan_to_template_cm"]["mean"]
     if surface > accept["max_surface_distance"]:
         raise LibraryError(
-            f"{ply} (scan {scan}): rejected: mean surface distance {surface:.3f} cm "
-            f"(at most {accept['max_surface_distance']} cm)"
+            f"{ply} (scan {scan}): rejected: the scan lies {surface:.3f} cm from the corresponded "
+            f"template on average (at most {accept['max_surface_distance']} cm)"
         )
     expected = tailoring_dimensions(**{k: body[k] for k in BODY_FIELDS})
     out = {}

@@ -45,9 +45,14 @@ class RegisterSettings:
     max_rmse : float
         Largest inlier RMSE for a plausible registration, cm.
     max_tilt_deg : float
-        Largest angle between the scan's up axis (+Y, or meta.yaml's ``up``) and
-        the registered kimono's: a kimono on a stand hangs plumb, so a larger
-        tilt is a scan registered on its side or upside down.
+        Largest angle between the scan's up axis (meta.yaml's ``up``, or the one
+        :func:`detect_up` finds) and the registered kimono's: a kimono on a stand
+        hangs plumb, so a larger tilt is a scan registered on its side or upside
+        down.
+    min_up_ratio : float
+        Least width ratio of :func:`detect_up` for its axis to count as found.
+    min_up_margin : float
+        Least factor between the found axis's ratio and the next axis's.
     """
 
     voxel: float = 1.5  # cm, ICP sampling
@@ -58,6 +63,8 @@ class RegisterSettings:
     min_fitness: float = 0.6
     max_rmse: float = 1.2  # cm
     max_tilt_deg: float = 20.0
+    min_up_ratio: float = 1.8
+    min_up_margin: float = 1.5
 
 
 #: The axes meta.yaml's ``up`` may name, as unit vectors of the file's frame.
@@ -93,6 +100,58 @@ def up_rotation(up: str) -> np.ndarray:
     return np.eye(3) + K + K @ K  # Rodrigues at 90 degrees
 
 
+def _spread(Q: np.ndarray) -> float:
+    """The 1-99 % extent of 2D points along their main axis (0 for too few)."""
+    if len(Q) < 10:
+        return 0.0
+    Q = Q - Q.mean(axis=0)
+    p = Q @ np.linalg.svd(Q, full_matrices=False)[2][0]
+    lo, hi = np.percentile(p, [1.0, 99.0])
+    return float(hi - lo)
+
+
+def detect_up(V: np.ndarray) -> dict:
+    """The up axis of a scanned kimono on a stand, from its shape alone.
+
+    Sliced along its true up axis, a kimono is widest across the sleeves, in
+    the upper part (60-90 % of its height), and narrower in the skirt (10-40 %):
+    the width ratio is about 3-4 on the shipped scans, with or without the dress
+    form. Along a wrong axis or sign the ratio is about 1 or below (a sleeve
+    against the other sleeve, the front against the back, the skirt against the
+    sleeves).
+
+    Parameters
+    ----------
+    V : (n, 3) float
+        The scan's vertices (any unit).
+
+    Returns
+    -------
+    dict
+        ``up`` (the best of ``+x -x +y -y +z -z``), ``ratio`` (its width ratio),
+        ``next`` and ``next_ratio`` (the runner-up), and ``ratios`` per axis.
+    """
+    V = np.asarray(V, float)
+    ratios = {}
+    for k, name in enumerate("xyz"):
+        h = V[:, k]
+        lo, hi = np.percentile(h, [0.5, 99.5])
+        t = (h - lo) / max(hi - lo, 1e-12)
+        plane = V[:, [j for j in range(3) if j != k]]
+        for sign, tt in (("+", t), ("-", 1.0 - t)):
+            top = _spread(plane[(tt > 0.6) & (tt < 0.9)])
+            bottom = _spread(plane[(tt > 0.1) & (tt < 0.4)])
+            ratios[sign + name] = top / bottom if bottom > 0 else 0.0
+    ranked = sorted(ratios, key=lambda a: (-ratios[a], a))
+    return {
+        "up": ranked[0],
+        "ratio": ratios[ranked[0]],
+        "next": ranked[1],
+        "next_ratio": ratios[ranked[1]],
+        "ratios": ratios,
+    }
+
+
 def _yaw(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
@@ -121,7 +180,8 @@ def register(
     template_F : (l, 3) int
         Its triangles.
     up : str, optional
-        The file's up axis (meta.yaml's ``up``: ``"+x"`` ... ``"-z"``); None: +Y.
+        The file's up axis (meta.yaml's ``up``: ``"+x"`` ... ``"-z"``); None: the
+        one :func:`detect_up` finds.
     settings : RegisterSettings, optional
 
     Returns
@@ -132,15 +192,17 @@ def register(
         (``"meta.yaml"`` or ``"detected from the size"``); ``fitness`` and
         ``inlier_rmse_cm`` of the final ICP; ``yaw_deg`` and ``tilt_deg`` (of
         the scan's up axis), degrees; ``hypotheses``: per start yaw
-        ``{"yaw0_deg", "fitness", "rmse"}``; ``up`` and ``up_source``
-        (``"meta.yaml"`` or ``"assumed +y"``).
+        ``{"yaw0_deg", "fitness", "rmse"}``; ``up``, ``up_source``
+        (``"meta.yaml"`` or ``"detected from the shape"``) and ``up_shape``
+        (:func:`detect_up`'s axis and ratios).
 
     Raises
     ------
     RegistrationError
         Low fitness or high RMSE after the best hypothesis, a tilt beyond
-        ``max_tilt_deg`` (naming the up axis it assumed), or a unit that is not
-        mm, cm or m (or cannot be told from the size).
+        ``max_tilt_deg`` (naming the up axis used), an up axis that the shape
+        cannot tell (without ``up``) or that contradicts ``up``, or a unit that
+        is not mm, cm or m (or cannot be told from the size).
     """
     import open3d as o3d  # noqa: PLC0415 (heavy)
 
@@ -150,8 +212,22 @@ def register(
     if unit not in UNIT_TO_CM:
         raise RegistrationError(f"unit {unit!r} is not mm, cm or m")
     scale = UNIT_TO_CM[unit]
-    up_source = "meta.yaml" if up else "assumed +y"
-    up = up or "+y"
+    shape = detect_up(V)
+    told = shape["ratio"] >= s.min_up_ratio and shape["ratio"] >= s.min_up_margin * shape["next_ratio"]
+    said = f"{shape['up']} (width ratio {shape['ratio']:.2f}, next {shape['next']} {shape['next_ratio']:.2f})"
+    if up and told and up != shape["up"]:
+        raise RegistrationError(
+            f"meta.yaml's up: {up} disagrees with the scan's shape, whose up axis is {said}; "
+            "correct up: in meta.yaml"
+        )
+    if not up and not told:
+        raise RegistrationError(
+            f"the scan's up axis cannot be told from its shape (best {said}; need a width ratio "
+            f">= {s.min_up_ratio:g} and {s.min_up_margin:g} x the next); set up: in meta.yaml "
+            "(+x -x +y -y +z -z)"
+        )
+    up_source = "meta.yaml" if up else "detected from the shape"
+    up = up or shape["up"]
     R_up = up_rotation(up)
     P = np.asarray(V, float) @ R_up.T * scale if up != "+y" else np.asarray(V, float) * scale
     # prior: up is the scan's +Y (tilt <= a few degrees); the hem is the lowest point
@@ -185,10 +261,7 @@ def register(
     r = best[1]
     robust = reg.TransformationEstimationPointToPlane(reg.TukeyLoss(k=s.tukey_k))
     r = reg.registration_icp(src, tgt, s.fine_corr, r.transformation, robust, crit)
-    hint = (
-        f" from the up axis {up} ({up_source}); if the scan's up is another axis, set up: in "
-        "meta.yaml (+x -x +y -y +z -z)"
-    )
+    hint = f" with the scan's up axis {up} ({up_source})"
     if r.fitness < s.min_fitness or r.inlier_rmse > s.max_rmse:
         raise RegistrationError(
             f"registration is implausible: fitness {r.fitness:.3f} (need >= {s.min_fitness}), "
@@ -228,6 +301,7 @@ def register(
         "tilt_deg": tilt,
         "up": up,
         "up_source": up_source,
+        "up_shape": {k: shape[k] for k in ("up", "ratio", "next", "next_ratio")},
         "hypotheses": hyps,
     }
 

@@ -34,6 +34,8 @@ properties:
       min_fitness: {type: number, minimum: 0, maximum: 1}
       max_rmse: {type: number, exclusiveMinimum: 0}
       max_tilt_deg: {type: number, exclusiveMinimum: 0, maximum: 180}
+      min_up_ratio: {type: number, minimum: 1}
+      min_up_margin: {type: number, minimum: 1}
     additionalProperties: false
   correspond:
     type: object
@@ -46,6 +48,7 @@ properties:
         items: {enum: [hem, fold, neck, cuff_L, cuff_R, underarm_L, underarm_R]}
         contains: {const: hem}
       max_surface_distance: {type: number, exclusiveMinimum: 0}
+      min_coverage: {type: number, minimum: 0, maximum: 1}
       boundary_margin: {type: number, minimum: 0}
       opening_margins:
         type: object
