@@ -420,10 +420,10 @@ def load_mesh(path, error=None):
     Loaded with ``process=False``; a glTF scene is flattened with its node
     transforms. Colours come from the vertex colours, else from the base colour
     texture (OBJ ``map_Kd``, glTF ``baseColorTexture``) sampled at each vertex's
-    texture coordinate. Vertices at the same position (an OBJ or glTF split
-    along its texture seams, an STL's triangle soup) are welded into one, in
-    the order they first appear, so a file without such duplicates keeps its
-    vertex order; faces left with a repeated vertex are dropped.
+    texture coordinate. A PLY is read as written (one indexed mesh); in the
+    other formats vertices at the same position (an OBJ or glTF split along
+    its texture seams, an STL's triangle soup) are welded into one, in the
+    order they first appear (:func:`weld_vertices`).
 
     Parameters
     ----------
@@ -471,6 +471,8 @@ def load_mesh(path, error=None):
     if not np.isfinite(V).all():
         raise error(f"{path}: vertex coordinates contain NaN or infinity")
     colors = _mesh_colors(mesh)
+    if path.suffix.lower() == ".ply":  # one indexed mesh, read as written
+        return V, F, colors
     return weld_vertices(V, F, colors)
 
 
