@@ -64,22 +64,28 @@ def ends_slide(X, true, edges) -> float:
     return slide
 
 
-def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--nricp", default=None, help="scan id for the trimesh nricp_sumner comparison")
-    ap.add_argument("--only", default=None, help="comma-separated scan ids")
-    a = ap.parse_args()
+def corresponder():
+    """The base template's ``V``, ``F``, its 3D edge sets and a :class:`Corresponder` on it, with
+    the same settings as correspond.run (each scan's sizing comes from its manifest row)."""
     with np.load(RAW / "template" / "template.npz") as t:
         TV, TF, fp, names = t["V"], t["F"], t["face_part"], [str(p) for p in t["part_names"]]
         uv = t["uv_corners"]
         edges = {k[6:]: t[k] for k in t.files if k.startswith("edges_") and k[6:] not in UV_EDGE_SETS}
         template_dims = json.loads(str(t["dims_json"]))
         centre_back = t["edges_kitake"]
-    sizing = sizing_options(yaml.safe_load(Path("config.yaml").read_text())["sizing"])
-    # the same settings as correspond.run; each scan's sizing from its manifest row, as the workflow does
     co = Corresponder(
         TV, TF, fp, names, uv, template_dims=template_dims, centre_back=centre_back, edge_sets=edges
     )
+    return TV, TF, edges, co
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--nricp", default=None, help="scan id for the trimesh nricp_sumner comparison")
+    ap.add_argument("--only", default=None, help="comma-separated scan ids")
+    a = ap.parse_args()
+    TV, TF, edges, co = corresponder()
+    sizing = sizing_options(yaml.safe_load(Path("config.yaml").read_text())["sizing"])
     held = set(co.s.held_dimensions) if co.s.sized_stretch else set()
     rows_by_id = {r["id"]: r for r in load_manifest(RAW / "manifest.tsv")}
     rows, times = [], []
