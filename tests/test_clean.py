@@ -36,5 +36,6 @@ def test_cleaning_keeps_the_garment_and_nothing_else(tmp_path, scan_id):
     coverage = (_distances(samples, V, m.faces) < 1.0).mean()
     assert coverage > 0.97  # measured 0.990-0.993 (0.990-0.991 while the colours lay 3 mm off)
     assert fig["two_manifold"] and fig["non_manifold_edges"] == 0
-    assert fig["components_removed"] >= 4  # the scanner's floating fragments at least
+    # the scanner's four floating fragments (16 vertices each) at least: as far, or as small
+    assert fig["components_removed"] + fig["far_vertices_removed"] // 16 >= 4
     assert json.loads((tmp_path / "c.json").read_text())["vertices_out"] == len(m.vertices)

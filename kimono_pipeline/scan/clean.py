@@ -1,8 +1,10 @@
 """Clean a raw scan: duplicates, the mannequin's visible parts, fragments, small holes.
 
-The dress form's parts (neck stub, hands, stand) are known colours of the
+The dress form's parts (neck stub, hands, stand) may have known colours of the
 scanning set-up (config.yaml ``clean.mannequin_colors``), not per-scan truth:
-vertices close to them are removed, then every component smaller than a
+vertices close to them are removed. Then, with or without colours, the shape
+steps (:mod:`.form`) remove far objects, floor planes, all below the hem, the
+neck above the collar and the hands beyond the cuffs. Then every component smaller than a
 fraction of the largest (fragments, mannequin remains). Only holes with fewer
 boundary edges than the garment's smallest real opening are closed, so the
 hem, cuffs and neckline stay open. Units: those of the scan (meta.yaml).
@@ -17,6 +19,7 @@ import numpy as np
 from ..io import write_json, write_ply
 from ..mesh.topology import vertex_components
 from .files import load_scan
+from .form import shape_steps
 
 
 @dataclass(frozen=True)
@@ -36,15 +39,92 @@ class CleanSettings:
     max_hole_edges : int
         Largest hole closed, in boundary edges: smaller than any garment opening
         at ~0.5 cm edges, so hem, cuffs and neckline stay open.
+
+    The shape steps (:mod:`~kimono_pipeline.scan.form`; lengths in cm, measured on
+    base_9AR, petite_7AP and tall_9AT without colours, with a turntable and a box:
+    ``benchmarks/clean_shape_report.py``):
+
+    far_distance : float
+        A component farther than this from the garment's components is removed,
+        whatever its size: the dress form's parts lie within 1.5 cm of the
+        garment (the stand's base 0.7 cm under the hem), the box 1.1 m off.
+    min_up_ratio, min_up_margin : float
+        As :class:`~kimono_pipeline.scan.register.RegisterSettings`: without
+        meta.yaml's ``up`` and a clear shape, the shape steps after ``far`` are skipped.
+    max_wall_tilt_deg : float
+        Largest correction of the up axis by the skirt's wall normals (the
+        scanner tilts up to 5 degrees; found within 0.02 degrees of the true tilt).
+    floor_bin, floor_peak_factor, floor_distance, max_floor_planes
+        A floor is a height bin of ``floor_bin`` holding more than
+        ``floor_peak_factor`` times the skirt's median bin (the turntable: 12 000
+        vertices in one bin against ~190; the stand's base: ~90, not one);
+        vertices within ``floor_distance`` of its plane or below go; at most
+        ``max_floor_planes`` planes.
+    hem_wall_distance, hem_sectors, hem_bin, hem_coverage
+        The hem is the lowest ``hem_bin`` bin where the skirt's wall (within
+        ``hem_wall_distance`` of the section above) covers ``hem_coverage`` of
+        ``hem_sectors`` sectors around the axis: 35-36 of 36 on the garment's
+        lowest row, 4-19 on the stand base's rim that pokes out under the skirt.
+    stand_margin : float
+        All lower than this below the hem goes (the stand's base reaches 0.3 cm
+        under the hem; the cloth's lowest row is the hem).
+    neck_slab : (float, float)
+        Depth below the top of the slab the neck's circle is fitted to (the neck
+        stands 15-17 cm above the collar, its top cap 4.8-6.4 cm).
+    neck_radius : (float, float)
+        Radii a neck may have (5.1-5.3 cm on the shipped scans).
+    neck_fit_share : float
+        Least share of the slab within ``neck_margin`` of the circle (0.99+ on a neck).
+    neck_margin : float
+        Vertices within this of the neck's cylinder and lower cap go (the neck's
+        points lie within 0.1 cm of it; the collar's nearest 0.7 cm off, except
+        where a collar with little 衣紋 lies on the nape).
+    neck_collar_gap : float
+        A point this far outside the neck's circle is the collar's.
+    hand_fit_tol, hand_bump, hand_margin : float
+        The sleeve's outer edge is a line fitted to the outermost point per
+        1 cm of height (bins within ``hand_fit_tol`` of Siegel's repeated-median
+        line); where the outermost point sticks out more than ``hand_bump`` (the
+        hands: 10-12 cm; the edge's own wiggles at most 1.3 cm), and the bins
+        beside, all beyond the line by ``hand_margin`` goes.
     """
 
     mannequin_colors: list = field(default_factory=lambda: [[0.86, 0.76, 0.66], [0.18, 0.18, 0.2]])
     color_tolerance: float = 0.06
     min_component_fraction: float = 0.02  # of the largest component's faces
     max_hole_edges: int = 30  # smaller than any garment opening at ~0.5 cm edges
+    far_distance: float = 10.0
+    min_up_ratio: float = 1.8
+    min_up_margin: float = 1.5
+    max_wall_tilt_deg: float = 10.0
+    floor_bin: float = 0.5
+    floor_peak_factor: float = 5.0
+    floor_distance: float = 0.5
+    max_floor_planes: int = 2
+    hem_wall_distance: float = 1.0
+    hem_sectors: int = 36
+    hem_bin: float = 0.25
+    hem_coverage: float = 0.75
+    stand_margin: float = 0.3
+    neck_slab: tuple = (7.0, 12.0)
+    neck_radius: tuple = (3.0, 9.0)
+    neck_fit_share: float = 0.9
+    neck_margin: float = 0.4
+    neck_collar_gap: float = 1.0
+    hand_fit_tol: float = 1.5
+    hand_bump: float = 2.5
+    hand_margin: float = 0.5
 
 
-def clean(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None, *, settings: CleanSettings | None = None):
+def clean(
+    V: np.ndarray,
+    F: np.ndarray,
+    colors: np.ndarray | None,
+    *,
+    settings: CleanSettings | None = None,
+    unit: str | None = None,
+    up: str | None = None,
+):
     """Cleaned ``(V, F, colors)`` and a dict of what was removed.
 
     Parameters
@@ -53,9 +133,13 @@ def clean(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None, *, settings: 
         Vertices, in the scan's unit.
     F : (m, 3) int
     colors : (n, 3) uint8 or None
-        Vertex colours; without them no vertex is removed by colour.
+        Vertex colours; without them no vertex is removed by colour (the shape
+        steps of :mod:`~kimono_pipeline.scan.form` still run).
     settings : CleanSettings, optional
         Defaults to ``CleanSettings()``.
+    unit, up : str, optional
+        meta.yaml's ``units`` and ``up``; without them the unit is told from the
+        size and the up axis from the shape.
 
     Returns
     -------
@@ -65,11 +149,15 @@ def clean(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None, *, settings: 
     colors : (n', 3) uint8 or None
     fig : dict
         Counts (int): ``vertices_in``, ``faces_in``,
-        ``mannequin_vertices_removed``, ``components_in``,
+        ``mannequin_vertices_removed`` (by colour), ``far_vertices_removed``,
+        ``floor_vertices_removed``, ``stand_vertices_removed``,
+        ``neck_vertices_removed``, ``hands_vertices_removed`` (by shape),
+        ``components_in``,
         ``components_removed``, ``faces_in_removed_components``,
         ``holes_closed``, ``non_manifold_edges``, ``boundary_loops``,
-        ``vertices_out``, ``faces_out``, ``components_out``; and
-        ``two_manifold`` (bool).
+        ``vertices_out``, ``faces_out``, ``components_out``;
+        ``two_manifold`` (bool); ``shape``: the frame the shape steps used and
+        what each found (:func:`~kimono_pipeline.scan.form.shape_steps`).
     """
     import pymeshlab  # noqa: PLC0415 (heavy)
 
@@ -81,6 +169,11 @@ def clean(V: np.ndarray, F: np.ndarray, colors: np.ndarray | None, *, settings: 
         d = np.min([np.linalg.norm(c - np.asarray(m, float), axis=1) for m in s.mannequin_colors], axis=0)
         keep = d > s.color_tolerance
     fig["mannequin_vertices_removed"] = int((~keep).sum())
+    masks, info = shape_steps(np.asarray(V, float), np.asarray(F), keep, unit, up, s)
+    for step, m in masks.items():
+        fig[f"{step}_vertices_removed"] = int(m.sum())
+        keep &= ~m
+    fig["shape"] = info
     Fk = F[keep[F].all(axis=1)]
     ms = pymeshlab.MeshSet()
     vc = {}  # pymeshlab takes no None for a missing colour matrix
@@ -141,7 +234,8 @@ def run(scan_dir, out_ply, out_json, **settings) -> dict:
     """Stage ``clean_scan``: scan directory -> cleaned PLY (scan unit) + figures JSON.
 
     Without vertex colours no mannequin part is removed by colour (the figure
-    ``mannequin_vertices_removed`` is then 0).
+    ``mannequin_vertices_removed`` is then 0); the shape steps remove the dress
+    form, floor and far objects with or without them.
 
     Parameters
     ----------
@@ -165,7 +259,9 @@ def run(scan_dir, out_ply, out_json, **settings) -> dict:
     """
 
     V, F, colors, meta = load_scan(scan_dir)
-    Vo, Fo, Co, fig = clean(V, F, colors, settings=CleanSettings(**settings))
+    Vo, Fo, Co, fig = clean(
+        V, F, colors, settings=CleanSettings(**settings), unit=meta.get("units"), up=meta.get("up")
+    )
     fig["unit"] = meta.get("units", "unknown")
     write_ply(out_ply, Vo, Fo, Co, comment=f"cleaned scan; units: {fig['unit']}")
     write_json(out_json, fig)

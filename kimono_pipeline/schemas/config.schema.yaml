@@ -22,6 +22,27 @@ properties:
       color_tolerance: {type: number, minimum: 0}
       min_component_fraction: {type: number, minimum: 0, maximum: 1}
       max_hole_edges: {type: integer, minimum: 0}
+      far_distance: {type: number, exclusiveMinimum: 0}
+      min_up_ratio: {type: number, minimum: 0}
+      min_up_margin: {type: number, minimum: 0}
+      max_wall_tilt_deg: {type: number, minimum: 0, maximum: 90}
+      floor_bin: {type: number, exclusiveMinimum: 0}
+      floor_peak_factor: {type: number, minimum: 0}
+      floor_distance: {type: number, minimum: 0}
+      max_floor_planes: {type: integer, minimum: 0}
+      hem_wall_distance: {type: number, exclusiveMinimum: 0}
+      hem_sectors: {type: integer, minimum: 1}
+      hem_bin: {type: number, exclusiveMinimum: 0}
+      hem_coverage: {type: number, minimum: 0, maximum: 1}
+      stand_margin: {type: number}
+      neck_slab: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+      neck_radius: {type: array, items: {type: number}, minItems: 2, maxItems: 2}
+      neck_fit_share: {type: number, minimum: 0, maximum: 1}
+      neck_margin: {type: number, minimum: 0}
+      neck_collar_gap: {type: number, minimum: 0}
+      hand_fit_tol: {type: number, exclusiveMinimum: 0}
+      hand_bump: {type: number, minimum: 0}
+      hand_margin: {type: number}
     additionalProperties: false
   register:
     type: object
