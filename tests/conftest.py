@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 import yaml
 
+from kimono_pipeline.synth import BODY_KEYS, kimono_for
+
 ROOT = Path(__file__).resolve().parents[1]
 RAW = ROOT / "raw_scans"
 CFG = yaml.safe_load((ROOT / "config.yaml").read_text())
@@ -33,18 +35,32 @@ def template_spec():
 
 
 @pytest.fixture(scope="session")
-def seven_kimono(template_spec):
-    from kimono_pipeline.synth import kimono_for
+def kimono_of(template_spec):
+    """``kimono_of(body)``: the virtual tailor's garment for a body (``kimono_for`` of
+    its measurements), made once per body for the session, so the fixtures below
+    share the garments of the bodies they have in common. Shared: read, never change."""
+    made = {}
 
-    return [kimono_for(b, template_spec) for b in SEVEN_BODIES]
+    def get(body):
+        key = tuple((k, float(body[k])) for k in BODY_KEYS if body.get(k) is not None)
+        if key not in made:
+            made[key] = kimono_for(body, template_spec)
+        return made[key]
+
+    return get
 
 
-def _truth_library(spec, rows: bool):
+@pytest.fixture(scope="session")
+def seven_kimono(kimono_of):
+    return [kimono_of(b) for b in SEVEN_BODIES]
+
+
+def _truth_library(kimono_of, rows: bool):
     from kimono_pipeline import edge_sets as es
     from kimono_pipeline import library, parts
     from kimono_pipeline.io import load_template
     from kimono_pipeline.sizing import body_dimensions
-    from kimono_pipeline.synth import BASE, TARGETS, kimono_for
+    from kimono_pipeline.synth import BASE, TARGETS
 
     t = load_template(ROOT / "raw_scans" / "template")
     fp, names, seams = parts.build_parts(t["V"], t["F"], t["face_part"], t["part_names"], CFG["parts"])
@@ -53,7 +69,7 @@ def _truth_library(spec, rows: bool):
         t["V"], t["F"], definitions, fp, names, {p: CFG["parts"][p]["dimensions"] for p in names}
     )
     bodies = [BASE] + [b for b in TARGETS if b["id"] in LIBRARY_IDS]
-    shapes = [kimono_for(b, spec).V for b in bodies]
+    shapes = [kimono_of(b).V for b in bodies]
     dims = None
     if rows:
         dims = {b["id"]: body_dimensions(b) for b in bodies}
@@ -73,16 +89,14 @@ def _truth_library(spec, rows: bool):
 
 
 @pytest.fixture(scope="session")
-def truth_library(template_spec):
+def truth_library(kimono_of):
     """A library of the virtual tailor's own garments for base + LIBRARY_IDS (perfect
     correspondence), and the tailor's garment for FRESH: (library arrays, Kimono)."""
-    from kimono_pipeline.synth import kimono_for
-
-    return _truth_library(template_spec, rows=False), kimono_for(FRESH, template_spec)
+    return _truth_library(kimono_of, rows=False), kimono_of(FRESH)
 
 
 @pytest.fixture(scope="session")
-def truth_library_rows(template_spec):
+def truth_library_rows(kimono_of):
     """The same library with every garment moved to the template's rows by its
     body's key rows, as the workflow builds it (library arrays)."""
-    return _truth_library(template_spec, rows=True)
+    return _truth_library(kimono_of, rows=True)
