@@ -1,9 +1,11 @@
+import logging
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
+from kimono_pipeline.cli import main as cli_main
 from kimono_pipeline.synth import BODY_KEYS, kimono_for
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -100,3 +102,29 @@ def truth_library_rows(kimono_of):
     """The same library with every garment moved to the template's rows by its
     body's key rows, as the workflow builds it (library arrays)."""
     return _truth_library(kimono_of, rows=True)
+
+
+@pytest.fixture
+def cli(capfd, monkeypatch):
+    """The command line in this process: ``cli(argv) -> (exit status, stdout, stderr)``
+    of ``kimono_pipeline.cli.main`` run in the repository, as ``kimono-pipeline
+    *argv`` would be (argparse's exits give their status). The output is captured at
+    the file descriptors, so what a library prints there is seen too. The CLI's
+    progress handler is taken off its logger afterwards."""
+    logger = logging.getLogger("kimono_pipeline")
+    handlers, level, propagate = logger.handlers[:], logger.level, logger.propagate
+    monkeypatch.chdir(ROOT)
+
+    def run(argv):
+        capfd.readouterr()
+        try:
+            code = cli_main([str(a) for a in argv])
+        except SystemExit as exc:
+            code = exc.code
+        out, err = capfd.readouterr()
+        return code, out, err
+
+    yield run
+    logger.handlers[:] = handlers
+    logger.setLevel(level)
+    logger.propagate = propagate

@@ -1,14 +1,18 @@
-"""Bad inputs through the real command line: one consolidated reliability suite.
+"""Bad inputs through the command line: one consolidated reliability suite.
 
-Every case runs ``python -m kimono_pipeline.cli ...`` as a subprocess and checks
-the three promises of the CLI for an input it cannot use:
+Every case runs the CLI (``kimono_pipeline.cli.main``, in this process, its
+stdout and stderr captured at the file descriptors) and checks the three
+promises of the CLI for an input it cannot use:
 
 1. one clear line on stderr, ``kimono-pipeline <cmd>: error: ...``, the last
    line (progress lines may come before it, no traceback), that names the file
    and the row/field/key at fault and what was expected;
-2. exit status 2 (an uncaught exception would give 1);
+2. exit status 2 (an uncaught exception would give 1, and fails the test here);
 3. no partial artefact: an output that did not exist before does not exist
    afterwards, and one that existed before keeps its exact bytes.
+
+A few cases (CONSOLE_SCRIPT) also run as a real process of the installed
+``kimono-pipeline`` console script: its entry point, exit status and stderr.
 
 The scans are small edits of the shipped ``raw_scans/base_9AR`` or small
 trimesh shapes; the fit cases use the session ``truth_library`` of conftest.
@@ -31,7 +35,6 @@ from tests.conftest import RAW, ROOT
 from tests.test_manifest import GOOD, _with_cell
 from tests.test_register import _copy_scan
 
-CLI = [sys.executable, "-m", "kimono_pipeline.cli"]
 CONFIG = ROOT / "config.yaml"
 TEMPLATE = RAW / "template"
 BODY = ["--height", "157", "--bust", "84", "--waist", "65", "--hip", "92", "--yuki", "65"]
@@ -474,21 +477,41 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("case", CASES, ids=lambda case: case.__name__)
-def test_bad_input_is_refused_in_one_line_with_nothing_written(case, tmp_path, request):
-    bad = case(tmp_path, request)
-    assert bad.expect, "a case must say what its message holds"
-    before = {p: _snapshot(p) for p in bad.outputs}
-    r = subprocess.run([*CLI, *bad.argv], cwd=ROOT, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 2, (r.returncode, r.stderr)
-    line = _error_line(r.stderr, bad.argv[0])
+def _check(bad: Bad, code, stderr: str, before: dict, case_name: str) -> None:
+    assert code == 2, (code, stderr)
+    line = _error_line(stderr, bad.argv[0])
     for text in bad.expect:
         assert text in line, (text, line)
     left = [p for p, was in before.items() if _snapshot(p) != was]
     # nor a temporary file of an atomic write beside an output that was not there
     left += [t for p, was in before.items() if was is None for t in p.parent.glob(f".{p.name}.*")]
-    known = CLI_LEAVES_PARTIAL.get(case.__name__)
+    known = CLI_LEAVES_PARTIAL.get(case_name)
     if known:
-        assert left, f"{case.__name__} no longer leaves outputs behind: remove it from CLI_LEAVES_PARTIAL"
+        assert left, f"{case_name} no longer leaves outputs behind: remove it from CLI_LEAVES_PARTIAL"
         pytest.xfail(f"known cli.py defect, left behind: {known}")
     assert not left, f"a failing run left artefacts behind: {left}"
+
+
+@pytest.mark.parametrize("case", CASES, ids=lambda case: case.__name__)
+def test_bad_input_is_refused_in_one_line_with_nothing_written(case, tmp_path, request, cli):
+    bad = case(tmp_path, request)
+    assert bad.expect, "a case must say what its message holds"
+    before = {p: _snapshot(p) for p in bad.outputs}
+    code, _, err = cli(bad.argv)
+    _check(bad, code, err, before, case.__name__)
+
+
+#: Cases that also run as a real process of the installed console script (the
+#: entry point, the exit status of the process and its stderr): one per kind of
+#: input, each cheap.
+CONSOLE_SCRIPT = (meta_missing, sizing_negative_height, fit_library_missing, config_invalid_yaml)
+
+
+@pytest.mark.parametrize("case", CONSOLE_SCRIPT, ids=lambda case: case.__name__)
+def test_bad_input_through_the_console_script(case, tmp_path, request):
+    exe = Path(sys.executable).with_name("kimono-pipeline")
+    assert exe.is_file(), f"{exe}: the console script is not installed (pip install -e .)"
+    bad = case(tmp_path, request)
+    before = {p: _snapshot(p) for p in bad.outputs}
+    r = subprocess.run([str(exe), *bad.argv], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    _check(bad, r.returncode, r.stderr, before, case.__name__)

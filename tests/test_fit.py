@@ -123,19 +123,16 @@ def library_file(truth_library, tmp_path_factory):
     return path
 
 
-def _cli(*args):
-    return subprocess.run(
-        [sys.executable, "-m", "kimono_pipeline.cli", "fit", "--config", str(ROOT / "config.yaml"), *args],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-    )
+def _fit(cli, *args):
+    """``kimono-pipeline fit --config config.yaml *args`` (in this process): (exit status, stderr)."""
+    code, _, err = cli(["fit", "--config", ROOT / "config.yaml", *args])
+    return code, err
 
 
-def test_cli_fit_writes_mesh_glb_and_the_published_table(library_file, tmp_path, truth_library):
+def test_cli_fit_writes_mesh_glb_and_the_published_table(library_file, tmp_path, truth_library, cli):
     body = ["--height", "157", "--bust", "84", "--waist", "65", "--hip", "92", "--yuki", "65"]
-    r = _cli("--library", str(library_file), *body, "--out", str(tmp_path / "a"))
-    assert r.returncode == 0, r.stderr
+    code, err = _fit(cli, "--library", library_file, *body, "--out", tmp_path / "a")
+    assert code == 0, err
     fig = json.loads((tmp_path / "a/fit.json").read_text())
     kitake = fig["dimensions"]["kitake"]
     assert set(kitake) == {"target_cm", "achieved_cm", "rel_error", "base_rel_error"}
@@ -153,7 +150,7 @@ def test_cli_fit_writes_mesh_glb_and_the_published_table(library_file, tmp_path,
     )
     assert node.returncode == 0 and json.loads(node.stdout)["errors"] == 0
     # deterministic
-    assert _cli("--library", str(library_file), *body, "--out", str(tmp_path / "b")).returncode == 0
+    assert _fit(cli, "--library", library_file, *body, "--out", tmp_path / "b")[0] == 0
     for name in ("kimono.ply", "kimono.glb", "fit.json"):
         assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes(), name
 
@@ -172,19 +169,20 @@ def test_cli_fit_writes_mesh_glb_and_the_published_table(library_file, tmp_path,
         (["--height", "157", "--bust", "300", "--waist", "65", "--hip", "92"], "bust=300 cm is outside"),
     ],
 )
-def test_cli_fit_refuses_bad_bodies_and_writes_nothing(library_file, tmp_path, body, message):
-    r = _cli("--library", str(library_file), *body, "--out", str(tmp_path / "x"))
-    assert r.returncode == 2 and message in r.stderr and r.stderr.count("\n") == 1
+def test_cli_fit_refuses_bad_bodies_and_writes_nothing(library_file, tmp_path, body, message, cli):
+    code, err = _fit(cli, "--library", library_file, *body, "--out", tmp_path / "x")
+    assert code == 2 and message in err and err.count("\n") == 1
     assert not (tmp_path / "x").exists()
 
 
-def test_cli_fit_names_a_missing_library(tmp_path):
-    r = _cli("--library", str(tmp_path / "none.npz"), "--height", "157", "--bust", "84", "--waist", "65",
-             "--hip", "92", "--out", str(tmp_path / "x"))  # fmt: skip
-    assert r.returncode == 2 and f"{tmp_path}/none.npz: library not found" in r.stderr
+def test_cli_fit_names_a_missing_library(tmp_path, cli):
+    body = ["--height", "157", "--bust", "84", "--waist", "65", "--hip", "92"]
+    code, err = _fit(cli, "--library", tmp_path / "none.npz", *body, "--out", tmp_path / "x")
+    assert code == 2 and f"{tmp_path}/none.npz: library not found" in err
 
 
 def test_verbose_gives_the_traceback(tmp_path):
+    """A real process (the traceback printed by the interpreter's own stderr)."""
     cmd = [
         sys.executable,
         "-m",

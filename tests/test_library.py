@@ -7,7 +7,6 @@ them), analytic offsets of scaled shapes, and the Khronos glTF validator.
 import json
 import shutil
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -290,19 +289,14 @@ def test_node_and_the_validator_are_installed():
     assert (JS / "node_modules" / "gltf-validator").is_dir(), "run make setup (npm ci in tests/js)"
 
 
-def test_cli_builds_parts_and_edge_sets_and_names_missing_scans(tmp_path):
-    from kimono_pipeline.cli import main
-
-    assert main(["build-edge-sets", "--config", str(ROOT / "config.yaml"), "--out", str(tmp_path / "e")]) == 0
+def test_cli_builds_parts_and_edge_sets_and_names_missing_scans(tmp_path, cli):
+    code, _, _ = cli(["build-edge-sets", "--config", ROOT / "config.yaml", "--out", tmp_path / "e"])
+    assert code == 0
     fig = json.loads((tmp_path / "e/edge_sets.json").read_text())
     assert fig["parts"]["sleeves"]["sodetake"] == 38 and set(fig["template"]) >= {"kitake", "yuki"}
-    r = subprocess.run(
-        [sys.executable, "-m", "kimono_pipeline.cli", "build-library", "--corresponded", str(tmp_path),
-         "--out", str(tmp_path / "lib")],
-        cwd=ROOT, capture_output=True, text=True,
-    )  # fmt: skip
-    assert r.returncode == 2
-    assert r.stderr.strip() == (
+    code, _, err = cli(["build-library", "--corresponded", tmp_path, "--out", tmp_path / "lib"])
+    assert code == 2
+    assert err.strip() == (
         f"kimono-pipeline build-library: error: {tmp_path}/base_9AR.ply: missing: "
         "run correspond-scan for scan base_9AR first"
     )

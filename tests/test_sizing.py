@@ -1,6 +1,4 @@
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -69,21 +67,20 @@ def test_wide_bolt_serves_a_wide_hip_and_is_flagged():
     assert 2 * d["ushirohaba"] + d["maehaba"] + d["okumihaba"] == pytest.approx(107.0)
 
 
-def _sizing_cli(*args):
-    cmd = [sys.executable, "-m", "kimono_pipeline.cli", "sizing", "--height", "158"]
-    cmd += ["--bust", "83", "--waist", "64", *args]
-    return subprocess.run(cmd, capture_output=True, text=True)
+def _sizing_cli(cli, *args):
+    """``kimono-pipeline sizing`` of the 9AR body (in this process): (exit status, stdout, stderr)."""
+    return cli(["sizing", "--height", "158", "--bust", "83", "--waist", "64", *args])
 
 
-def test_cli_prints_every_dimension_as_json():
-    r = _sizing_cli("--hip", "91", "--yuki", "65", "--json")
-    assert r.returncode == 0, r.stderr
-    d = json.loads(r.stdout)
+def test_cli_prints_every_dimension_as_json(cli):
+    code, out, err = _sizing_cli(cli, "--hip", "91", "--yuki", "65", "--json")
+    assert code == 0, err
+    d = json.loads(out)
     assert set(DIMENSION_NAMES) <= set(d)
     assert d["kitake"] == pytest.approx(131.14)
 
 
-def test_cli_bad_body_exits_non_zero_with_a_message():
-    r = _sizing_cli("--hip", "140")
-    assert r.returncode == 2
-    assert "hip=140" in r.stderr
+def test_cli_bad_body_exits_non_zero_with_a_message(cli):
+    code, _, err = _sizing_cli(cli, "--hip", "140")
+    assert code == 2
+    assert "hip=140" in err
