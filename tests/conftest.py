@@ -104,6 +104,25 @@ def truth_library_rows(kimono_of):
     return _truth_library(kimono_of, rows=True)
 
 
+@pytest.fixture(scope="session")
+def base_9AR_processed(tmp_path_factory):
+    """``kimono-pipeline process-scan`` of the shipped base_9AR with the package's
+    settings (no --config): the directory of its clean.ply/.json, registered.ply,
+    register.json, corresponded.ply and correspond.json, made once for every test
+    that starts from the base scan cleaned, registered or corresponded."""
+    out = tmp_path_factory.mktemp("base_9AR_processed") / "out"
+    logger = logging.getLogger("kimono_pipeline")
+    handlers, level, propagate = logger.handlers[:], logger.level, logger.propagate
+    try:
+        argv = ["--quiet", "process-scan", "--template", RAW / "template", "--scan", RAW / "base_9AR"]
+        assert cli_main([str(a) for a in [*argv, "--out", out]]) == 0
+    finally:
+        logger.handlers[:] = handlers
+        logger.setLevel(level)
+        logger.propagate = propagate
+    return out
+
+
 @pytest.fixture
 def cli(capfd, monkeypatch):
     """The command line in this process: ``cli(argv) -> (exit status, stdout, stderr)``

@@ -21,10 +21,15 @@ def _distances(points, mesh_V, mesh_F):
 
 
 @pytest.mark.parametrize("scan_id", ["base_9AR", "LL_15AR"])
-def test_cleaning_keeps_the_garment_and_nothing_else(tmp_path, scan_id):
+def test_cleaning_keeps_the_garment_and_nothing_else(tmp_path, scan_id, request):
     d = RAW / scan_id
-    fig = run(d, tmp_path / "c.ply", tmp_path / "c.json")
-    m = trimesh.load(tmp_path / "c.ply", process=False)
+    out = tmp_path
+    if scan_id == "base_9AR":  # cleaned once for the session (process-scan's first stage)
+        out = request.getfixturevalue("base_9AR_processed")
+        fig = json.loads((out / "clean.json").read_text())
+    else:
+        fig = run(d, out / "clean.ply", out / "clean.json")
+    m = trimesh.load(out / "clean.ply", process=False)
     inv = np.linalg.inv(np.array(json.loads((d / "truth" / "pose.json").read_text())["matrix"]))
     V = np.asarray(m.vertices) @ inv[:3, :3].T + inv[:3, 3]  # template frame, cm
     truth = trimesh.load(d / "truth" / "kimono_surface.ply", process=False)
@@ -37,4 +42,4 @@ def test_cleaning_keeps_the_garment_and_nothing_else(tmp_path, scan_id):
     assert coverage > 0.97  # measured 0.990-0.993 (0.990-0.991 while the colours lay 3 mm off)
     assert fig["two_manifold"] and fig["non_manifold_edges"] == 0
     assert fig["components_removed"] >= 4  # the scanner's floating fragments at least
-    assert json.loads((tmp_path / "c.json").read_text())["vertices_out"] == len(m.vertices)
+    assert json.loads((out / "clean.json").read_text())["vertices_out"] == len(m.vertices)

@@ -8,8 +8,6 @@ a regression fails them.
 
 import json
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -33,11 +31,12 @@ from kimono_pipeline.correspond import (
     vertex_normals,
 )
 from kimono_pipeline.io import write_ply, write_text
-from kimono_pipeline.manifest import load_manifest
+from kimono_pipeline.manifest import load_manifest, meta_body
 from kimono_pipeline.measure import dimensions
 from kimono_pipeline.register import run as register
 
-RAW = Path(__file__).resolve().parents[1] / "raw_scans"
+ROOT = Path(__file__).resolve().parents[1]
+RAW = ROOT / "raw_scans"
 TEMPLATE = RAW / "template"
 
 
@@ -211,9 +210,10 @@ def test_template_openings_are_the_garment_openings():
 @pytest.mark.parametrize(
     ("scan_id", "mean_mm", "p95_mm", "sleeve_dy_mm", "centre_back_mm", "surface_cm"),
     [
-        ("L_11AR", 1.1, 2.5, 1.0, 1.5, 0.065),
-        ("S_7AR", 1.5, 3.6, 1.0, 3.0, 0.08),
-        ("M_long_arm", 2.5, 6.0, 3.2, 5.5, 0.065),
+        # the tallest (the largest errors) and the petite (its key rows moved) of the five the
+        # figures below were measured on; L_11AR's bounds were 1.1, 2.5, 1.0, 1.5, 0.065, S_7AR's
+        # 1.5, 3.6, 1.0, 3.0, 0.08, M_long_arm's 2.5, 6.0, 3.2, 5.5, 0.065 (benchmarks/correspond_report.py
+        # measures all 13)
         ("tall_9AT", 2.7, 7.2, 2.5, 6.0, 0.1),
         ("petite_7AP", 1.8, 4.9, 1.0, 2.5, 0.08),
     ],
@@ -324,11 +324,10 @@ def test_correspondence_error_against_truth(
         assert v == pytest.approx(want[k], rel=0.005 if k in held else 0.01), k
 
 
-def test_same_scan_in_metres_and_turned_gives_the_same_mesh(tmp_path):
+def test_same_scan_in_metres_and_turned_gives_the_same_mesh(tmp_path, base_9AR_processed, cli):
     """process-scan of a copy in metres, without units, turned by 137 deg, with
-    extra floating fragments: the same corresponded mesh within 2 mm mean."""
-    exe = [sys.executable, "-m", "kimono_pipeline.cli", "process-scan", "--template", str(TEMPLATE)]
-    subprocess.run([*exe, "--scan", str(RAW / "base_9AR"), "--out", str(tmp_path / "a")], check=True)
+    extra floating fragments: the same corresponded mesh within 2 mm mean (of the
+    session's process-scan of base_9AR)."""
     d = tmp_path / "copy"
     d.mkdir()
     write_text(d / "meta.yaml", (RAW / "base_9AR" / "meta.yaml").read_text().replace('units: "mm"\n', ""))
@@ -342,19 +341,20 @@ def test_same_scan_in_metres_and_turned_gives_the_same_mesh(tmp_path):
         V = np.r_[V, blob.vertices + c]
         C = np.r_[C, np.full((len(blob.vertices), 3), 90 + 40 * k, np.uint8)]
     write_ply(d / "scan.ply", (V @ R.T) / 1000.0, F, C)
-    subprocess.run([*exe, "--scan", str(d), "--out", str(tmp_path / "b")], check=True)
-    A = trimesh.load(tmp_path / "a" / "corresponded.ply", process=False).vertices
+    assert cli(["process-scan", "--template", TEMPLATE, "--scan", d, "--out", tmp_path / "b"])[0] == 0
+    A = trimesh.load(base_9AR_processed / "corresponded.ply", process=False).vertices
     B = trimesh.load(tmp_path / "b" / "corresponded.ply", process=False).vertices
     assert np.linalg.norm(A - B, axis=1).mean() < 0.2  # cm
 
 
-def test_reruns_are_byte_identical(tmp_path):
-    clean(RAW / "S_7AR", tmp_path / "c.ply", tmp_path / "c.json")
-    register(RAW / "S_7AR", TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
-    for k in "ab":
-        run(tmp_path / "r.ply", TEMPLATE, tmp_path / f"{k}.ply", tmp_path / f"{k}.json")
-    assert (tmp_path / "a.ply").read_bytes() == (tmp_path / "b.ply").read_bytes()
-    assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
+def test_reruns_are_byte_identical(tmp_path, base_9AR_processed):
+    """The session's process-scan of base_9AR corresponded again, as process-scan does
+    (the body of its meta.yaml, the package's settings): the same bytes."""
+    done = base_9AR_processed
+    body = meta_body(RAW / "base_9AR")
+    run(done / "registered.ply", TEMPLATE, tmp_path / "a.ply", tmp_path / "a.json", body=body, sizing={})
+    assert (tmp_path / "a.ply").read_bytes() == (done / "corresponded.ply").read_bytes()
+    assert (tmp_path / "a.json").read_bytes() == (done / "correspond.json").read_bytes()
 
 
 def test_a_closed_surface_and_broken_files_are_refused(tmp_path):
@@ -370,37 +370,28 @@ def test_a_closed_surface_and_broken_files_are_refused(tmp_path):
     assert not (tmp_path / "x.ply").exists() and not (tmp_path / "x.json").exists()
 
 
-def test_cli_process_scan_fails_cleanly_without_meta(tmp_path):
+def test_cli_process_scan_fails_cleanly_without_meta(tmp_path, cli):
     d = tmp_path / "scan"
     d.mkdir()
     shutil.copy(RAW / "base_9AR" / "scan.ply", d / "scan.ply")
-    cmd = [sys.executable, "-m", "kimono_pipeline.cli", "process-scan", "--scan", str(d)]
-    p = subprocess.run(
-        [*cmd, "--out", str(tmp_path / "o")],
-        capture_output=True,
-        text=True,
-    )
-    assert p.returncode == 2
+    code, _, err = cli(["process-scan", "--scan", d, "--out", tmp_path / "o"])
+    assert code == 2
     # progress lines may come first; the error is the one last line
-    assert "meta.yaml not found" in p.stderr.strip().splitlines()[-1] and "Traceback" not in p.stderr
+    assert "meta.yaml not found" in err.strip().splitlines()[-1] and "Traceback" not in err
     assert not (tmp_path / "o" / "corresponded.ply").exists()
 
 
-def test_cli_process_scan_takes_the_stages_settings_from_the_config(tmp_path):
+def test_cli_process_scan_takes_the_stages_settings_from_the_config(tmp_path, cli):
     # what the workflow's rules pass: a bound on the fit's distance the shipped scan cannot meet
     import yaml
 
-    cfg = yaml.safe_load(Path("config.yaml").read_text())
+    cfg = yaml.safe_load((ROOT / "config.yaml").read_text())
     cfg["correspond"]["max_surface_distance"] = 0.001
     (tmp_path / "config.yaml").write_text(yaml.safe_dump(cfg, allow_unicode=True))
-    cmd = [sys.executable, "-m", "kimono_pipeline.cli", "process-scan", "--scan", str(RAW / "S_7AR")]
-    p = subprocess.run(
-        [*cmd, "--config", str(tmp_path / "config.yaml"), "--out", str(tmp_path / "o")],
-        capture_output=True,
-        text=True,
-    )
-    assert p.returncode == 2
-    assert "(at most 0.001 cm)" in p.stderr.strip().splitlines()[-1] and "Traceback" not in p.stderr
+    argv = ["process-scan", "--scan", RAW / "S_7AR", "--config", tmp_path / "config.yaml"]
+    code, _, err = cli([*argv, "--out", tmp_path / "o"])
+    assert code == 2
+    assert "(at most 0.001 cm)" in err.strip().splitlines()[-1] and "Traceback" not in err
     assert not (tmp_path / "o").exists()
 
 
@@ -432,18 +423,17 @@ def _remeshed(V, F, C, rng):
 
 
 @pytest.mark.parametrize("change", [_holes, _remeshed], ids=["holes", "remeshed"])
-def test_holes_and_remeshing_give_the_same_mesh(tmp_path, change):
-    """Measured: 1.32 mm mean with the holes, 0.67 mm remeshed (31 953 vertices)."""
-    exe = [sys.executable, "-m", "kimono_pipeline.cli", "process-scan", "--template", str(TEMPLATE)]
-    subprocess.run([*exe, "--scan", str(RAW / "base_9AR"), "--out", str(tmp_path / "a")], check=True)
+def test_holes_and_remeshing_give_the_same_mesh(tmp_path, change, base_9AR_processed, cli):
+    """Against the session's process-scan of base_9AR. Measured: 1.32 mm mean with
+    the holes, 0.67 mm remeshed (31 953 vertices)."""
     d = tmp_path / "copy"
     d.mkdir()
     shutil.copy(RAW / "base_9AR" / "meta.yaml", d / "meta.yaml")
     m = trimesh.load(RAW / "base_9AR" / "scan.ply", process=False)
     V, F, C = np.asarray(m.vertices, float), np.asarray(m.faces), np.asarray(m.visual.vertex_colors)[:, :3]
     write_ply(d / "scan.ply", *change(V, F, C, np.random.default_rng(7)))
-    subprocess.run([*exe, "--scan", str(d), "--out", str(tmp_path / "b")], check=True)
-    A = trimesh.load(tmp_path / "a" / "corresponded.ply", process=False).vertices
+    assert cli(["process-scan", "--template", TEMPLATE, "--scan", d, "--out", tmp_path / "b"])[0] == 0
+    A = trimesh.load(base_9AR_processed / "corresponded.ply", process=False).vertices
     B = trimesh.load(tmp_path / "b" / "corresponded.ply", process=False).vertices
     assert np.linalg.norm(A - B, axis=1).mean() < 0.2  # cm
 

@@ -27,16 +27,21 @@ def _errors(scan_id, figures):
 
 
 @pytest.mark.parametrize("scan_id", ["base_9AR", "petite_7AP", "tall_9AT"])
-def test_registration_undoes_the_scanner_pose(tmp_path, scan_id):
-    clean(RAW / scan_id, tmp_path / "c.ply", tmp_path / "c.json")
-    fig = run(RAW / scan_id, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
+def test_registration_undoes_the_scanner_pose(tmp_path, scan_id, request):
+    if scan_id == "base_9AR":  # cleaned and registered once for the session, as here
+        done = request.getfixturevalue("base_9AR_processed")
+        fig, registered = json.loads((done / "register.json").read_text()), done / "registered.ply"
+    else:
+        clean(RAW / scan_id, tmp_path / "c.ply", tmp_path / "c.json")
+        fig = run(RAW / scan_id, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
+        registered = tmp_path / "r.ply"
     rot, d = _errors(scan_id, fig)
     # measured 0.00-0.13 deg and 0.10-0.34 cm mean on the shipped scans
     assert rot < 0.5
     assert d.mean() < 0.5 and d.max() < 1.0
     assert fig["unit"] == "mm" and fig["scale"] == 0.1
     assert fig["fitness"] > 0.8
-    m = trimesh.load(tmp_path / "r.ply", process=False)
+    m = trimesh.load(registered, process=False)
     assert 120 < m.bounds[1, 1] - m.bounds[0, 1] < 180  # cm, upright
 
 
@@ -48,11 +53,10 @@ def _copy_scan(tmp_path, scan_id="base_9AR"):
     return d, np.asarray(m.vertices, float), np.asarray(m.faces), np.asarray(m.visual.vertex_colors)[:, :3]
 
 
-def test_metres_without_units_and_any_yaw_give_the_same_registration(tmp_path):
-    clean(RAW / "base_9AR", tmp_path / "c.ply", tmp_path / "c.json")
-    run(RAW / "base_9AR", TEMPLATE, tmp_path / "a.ply", tmp_path / "a.json", ply=tmp_path / "c.ply")
+def test_metres_without_units_and_any_yaw_give_the_same_registration(tmp_path, base_9AR_processed):
+    # base_9AR cleaned and registered (the session's), its cleaned mesh in metres, turned, without units
     d, _, _, _ = _copy_scan(tmp_path)
-    m = trimesh.load(tmp_path / "c.ply", process=False)
+    m = trimesh.load(base_9AR_processed / "clean.ply", process=False)
     V, F, C = np.asarray(m.vertices), np.asarray(m.faces), np.asarray(m.visual.vertex_colors)[:, :3]
     a = np.radians(137.0)
     R = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
@@ -61,14 +65,16 @@ def test_metres_without_units_and_any_yaw_give_the_same_registration(tmp_path):
     write_text(d / "meta.yaml", meta)
     fig = run(d, TEMPLATE, tmp_path / "b.ply", tmp_path / "b.json")
     assert fig["unit"] == "m" and fig["unit_source"] == "detected from the size"
-    A = trimesh.load(tmp_path / "a.ply", process=False).vertices
+    A = trimesh.load(base_9AR_processed / "registered.ply", process=False).vertices
     B = trimesh.load(tmp_path / "b.ply", process=False).vertices
     assert np.linalg.norm(A - B, axis=1).mean() < 0.2  # cm
 
 
 def test_a_sphere_is_refused_and_nothing_is_written(tmp_path):
     d, *_ = _copy_scan(tmp_path)
-    s = trimesh.creation.icosphere(subdivisions=5, radius=700.0)
+    # 642 vertices: each of the 12 yaw hypotheses' ICP runs its 2 x 40 iterations on a
+    # sphere; at 10 242 (subdivisions=5) that took 40 s of CPU, here 3 s (fitness 0.030)
+    s = trimesh.creation.icosphere(subdivisions=3, radius=700.0)
     write_ply(d / "scan.ply", s.vertices, s.faces)
     with pytest.raises(RegistrationError, match=r"scan\.ply: registration is implausible"):
         run(d, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json")
