@@ -1,4 +1,8 @@
 import logging
+import shutil
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +15,11 @@ from kimono_pipeline.synth import BODY_KEYS, kimono_for
 ROOT = Path(__file__).resolve().parents[1]
 RAW = ROOT / "raw_scans"
 CFG = yaml.safe_load((ROOT / "config.yaml").read_text())
+#: the workflow's small dataset (snakemake-workflows' .test/) and how the tests run it
+TEST = ROOT / ".test"
+SNAKEMAKE = [sys.executable, "-m", "snakemake", "--directory", ".test"]
+#: what a run in .test/ leaves there (git ignores them), not copied with it
+_RUN_FILES = ("results", "logs", ".snakemake", "rule_benchmarks", "report.html")
 
 #: The scans whose generated garments (in perfect correspondence) make the truth library.
 LIBRARY_IDS = ("petite_7AP", "S_narrow", "short_wide", "M_long_arm", "LL_15AR", "tall_slim", "tall_9AT")
@@ -147,3 +156,55 @@ def cli(capfd, monkeypatch):
     logger.handlers[:] = handlers
     logger.setLevel(level)
     logger.propagate = propagate
+
+
+def copy_workflow(w: Path) -> Path:
+    """The workflow and the package copied into ``w``, with .test/ (its scans linked to
+    the shipped raw_scans, not copied): run it there as ``SNAKEMAKE`` from ``w``."""
+    skip = shutil.ignore_patterns("__pycache__", "node_modules")
+    for name in ("Snakefile", "workflow", "kimono_pipeline", "benchmarks/figures"):
+        src = ROOT / name
+        (shutil.copytree(src, w / name, ignore=skip) if src.is_dir() else shutil.copy(src, w / name))
+    shutil.copytree(TEST, w / ".test", symlinks=True, ignore=shutil.ignore_patterns(*_RUN_FILES))
+    (w / "raw_scans").symlink_to(RAW, target_is_directory=True)
+    return w
+
+
+#: test_workflow.py's run on one core from nothing, in a copy of its own: (copy, process,
+#: its output file). Started as soon as the tests are collected, when the test that
+#: compares it with the main run is among them, so that it runs on the core the tests
+#: before the workflow's leave idle (most of them are one Python thread).
+_ONE_CORE: dict = {}
+ONE_CORE_TEST = "test_regenerating_on_one_core_is_byte_identical"
+
+
+def _start_one_core_run():
+    if not _ONE_CORE:
+        w = copy_workflow(Path(tempfile.mkdtemp(prefix="kimono_wf_one_core_")))
+        out = w / "snakemake.out"
+        with open(out, "w") as f:
+            proc = subprocess.Popen([*SNAKEMAKE, "--cores", "1"], cwd=w, stdout=f, stderr=subprocess.STDOUT)
+        _ONE_CORE.update(run=(w, proc, out))
+    return _ONE_CORE["run"]
+
+
+def pytest_collection_finish(session):
+    if not session.config.option.collectonly and any(
+        getattr(item, "originalname", None) == ONE_CORE_TEST for item in session.items
+    ):
+        _start_one_core_run()
+
+
+def pytest_sessionfinish(session):
+    if _ONE_CORE:
+        w, proc, _ = _ONE_CORE.pop("run")
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        shutil.rmtree(w, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def one_core_run():
+    """The one-core run of the workflow (started at collection, or now)."""
+    return _start_one_core_run()

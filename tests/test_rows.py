@@ -11,6 +11,7 @@ from kimono_pipeline.manifest import load_manifest
 from kimono_pipeline.rows import (
     RowsError,
     depth_derivative,
+    dims_row_shift,
     key_row_depths,
     key_row_knots,
     row_shift,
@@ -18,7 +19,7 @@ from kimono_pipeline.rows import (
     template_rows,
     to_template_rows,
 )
-from kimono_pipeline.sizing import body_dimensions
+from kimono_pipeline.sizing import body_dimensions, sizing_options
 
 RAW = Path(__file__).resolve().parents[1] / "raw_scans"
 
@@ -125,3 +126,24 @@ def test_to_template_rows_puts_petite_s_sleeve_rows_where_the_template_s_are():
     Xb = np.load(RAW / "base_9AR" / "truth" / "correspondence.npy").astype(float)
     assert to_template_rows(Xb, rows, D, body_dimensions(base)) is Xb
     assert json.loads(json.dumps(rows["key_depth"])) == key_row_depths(t["dims"])
+
+
+def test_the_shipped_bodies_whose_key_rows_are_not_the_template_s():
+    """Of the 13 shipped scans' bodies, with config.yaml's sizing: under 150 cm (袖付,
+    衽下がり) or with a bust of 90 (繰越), the three whose garments the library moves to
+    the template's rows (the workflow's test sees petite_7AP's moved, on its three)."""
+    import yaml
+
+    t = load_template(RAW / "template")
+    F, uv = t["F"], t["uv_corners"]
+    rows = template_rows(F, uv, t["face_part"], t["part_names"], t["dims"], skirt_faces(t["V"], F))
+    cfg = yaml.safe_load((RAW.parent / "config.yaml").read_text())
+    sizing = sizing_options(cfg["sizing"])
+    manifest = load_manifest(RAW / "manifest.tsv")
+    moved = {}
+    for r in manifest:
+        shift = dims_row_shift(rows, body_dimensions(r, **sizing), to_template=True)
+        if shift is not None:
+            moved[r["id"]] = np.abs(shift).max()
+    assert len(manifest) == 13 and sorted(moved) == ["LL_15AR", "petite_7AP", "short_wide"]
+    assert all(v > 0.1 for v in moved.values()), moved
