@@ -63,7 +63,7 @@ serve: run setup-web
 test: setup-test
 	$(VENV)/bin/ruff check kimono_pipeline tests workflow/scripts
 	$(VENV)/bin/ruff format --check kimono_pipeline tests workflow/scripts
-	$(VENV)/bin/python -m pytest -q
+	$(VENV)/bin/python -m pytest -q --durations=20
 
 raw-scans: setup
 	$(VENV)/bin/kimono-pipeline make-raw-scans --out raw_scans
