@@ -2,7 +2,6 @@ import logging
 import shutil
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -170,41 +169,51 @@ def copy_workflow(w: Path) -> Path:
     return w
 
 
-#: test_workflow.py's run on one core from nothing, in a copy of its own: (copy, process,
-#: its output file). Started as soon as the tests are collected, when the test that
-#: compares it with the main run is among them, so that it runs on the core the tests
-#: before the workflow's leave idle (most of them are one Python thread).
-_ONE_CORE: dict = {}
+#: test_workflow.py's two runs of the workflow from nothing, each in a copy of its own:
+#: "main" on two cores (the copy its tests then work in) and "one_core" on one (the last
+#: test compares their outputs). Each starts as soon as the tests are collected, when a
+#: test that needs it is among them, and runs beside the tests before the workflow's
+#: (most of them one Python thread): name -> (copy, process, its output file).
+_RUNS: dict = {}
+RUN_CORES = {"main": 2, "one_core": 1}
 ONE_CORE_TEST = "test_regenerating_on_one_core_is_byte_identical"
+#: the workflow tests that need no run (the others need the main one)
+NO_RUN_TESTS = ("test_the_small_dataset_is_the_shipped_config_and_scans",)
 
 
-def _start_one_core_run():
-    if not _ONE_CORE:
-        w = copy_workflow(Path(tempfile.mkdtemp(prefix="kimono_wf_one_core_")))
+def _start_run(tmp_path_factory, name: str):
+    if name not in _RUNS:
+        w = copy_workflow(tmp_path_factory.mktemp(f"wf_{name}"))
         out = w / "snakemake.out"
         with open(out, "w") as f:
-            proc = subprocess.Popen([*SNAKEMAKE, "--cores", "1"], cwd=w, stdout=f, stderr=subprocess.STDOUT)
-        _ONE_CORE.update(run=(w, proc, out))
-    return _ONE_CORE["run"]
+            cmd = [*SNAKEMAKE, "--cores", str(RUN_CORES[name])]
+            proc = subprocess.Popen(cmd, cwd=w, stdout=f, stderr=subprocess.STDOUT)
+        _RUNS[name] = (w, proc, out)
+    return _RUNS[name]
 
 
 def pytest_collection_finish(session):
-    if not session.config.option.collectonly and any(
-        getattr(item, "originalname", None) == ONE_CORE_TEST for item in session.items
-    ):
-        _start_one_core_run()
+    if session.config.option.collectonly:
+        return
+    workflow = [item for item in session.items if item.get_closest_marker("workflow")]
+    names = [getattr(item, "originalname", item.name) for item in workflow]
+    factory = session.config._tmp_path_factory  # the tmp_path_factory fixture's
+    if ONE_CORE_TEST in names:
+        _start_run(factory, "one_core")
+    if any(n not in NO_RUN_TESTS for n in names):
+        _start_run(factory, "main")
 
 
 def pytest_sessionfinish(session):
-    if _ONE_CORE:
-        w, proc, _ = _ONE_CORE.pop("run")
+    for _, proc, _ in _RUNS.values():
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-        shutil.rmtree(w, ignore_errors=True)
+    _RUNS.clear()
 
 
 @pytest.fixture(scope="session")
-def one_core_run():
-    """The one-core run of the workflow (started at collection, or now)."""
-    return _start_one_core_run()
+def workflow_run(tmp_path_factory):
+    """``workflow_run(name)``: (copy, process, output file) of one of the two runs
+    (started at collection, or now)."""
+    return lambda name: _start_run(tmp_path_factory, name)

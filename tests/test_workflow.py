@@ -23,7 +23,7 @@ from kimono_pipeline.io import load_template
 from kimono_pipeline.manifest import load_manifest, load_ply
 from kimono_pipeline.rows import depth_derivative, skirt_faces, template_rows, to_template_rows
 from kimono_pipeline.sizing import body_dimensions, sizing_options
-from tests.conftest import RAW, ROOT, SNAKEMAKE, TEST, copy_workflow
+from tests.conftest import RAW, ROOT, SNAKEMAKE, TEST
 
 pytestmark = pytest.mark.workflow
 TEST_CFG = yaml.safe_load((TEST / "config.yaml").read_text())
@@ -35,9 +35,20 @@ TARGET = "tall_9AT"
 
 
 @pytest.fixture(scope="module")
-def repo(tmp_path_factory):
-    """The copy the main run and every test but the one-core comparison work in."""
-    return copy_workflow(tmp_path_factory.mktemp("wf"))
+def main_run(workflow_run):
+    """``snakemake --cores 2`` from nothing in a copy of the repository (started when
+    the tests were collected, conftest), finished: (copy, exit status, its output)."""
+    w, proc, out = workflow_run("main")
+    return w, proc.wait(timeout=1800), out.read_text()
+
+
+@pytest.fixture(scope="module")
+def repo(main_run):
+    """The copy the main run made its outputs in, where every test but the one-core
+    comparison works after it."""
+    w, code, out = main_run
+    assert code == 0, out[-3000:]
+    return w
 
 
 @pytest.fixture(scope="module")
@@ -66,9 +77,10 @@ def test_the_small_dataset_is_the_shipped_config_and_scans():
     assert (TEST / "benchmarks/figures").resolve() == ROOT / "benchmarks/figures"
 
 
-def test_main_job_summarises_every_scan_and_sizes_every_body(repo, work):
-    r = _snakemake(repo, "--cores", "2")
-    assert r.returncode == 0, r.stderr[-3000:]
+def test_main_job_summarises_every_scan_and_sizes_every_body(main_run):
+    repo, code, out = main_run
+    assert code == 0, out[-3000:]
+    work = repo / ".test"
     n_scans = len((work / "raw_scans/manifest.tsv").read_text().splitlines()) - 1
     assert n_scans == len(SCANS) == 3
     table = (work / "results/summarize_scans/summary.tsv").read_text().splitlines()
@@ -451,11 +463,11 @@ def test_a_run_killed_mid_stage_then_rerun_gives_the_same_outputs(repo, work):
     assert [k for k in before if before[k] != after[k]] == []
 
 
-def test_regenerating_on_one_core_is_byte_identical(work, one_core_run):
+def test_regenerating_on_one_core_is_byte_identical(work, workflow_run):
     """Every output of the main run (two cores) against the one-core run's, made from
     nothing in another copy. After the tests above: the rejected scan's outputs are
     gone again and the killed run's are its own bytes again (checked there)."""
-    w1, proc, out = one_core_run  # started when the tests were collected (conftest)
+    w1, proc, out = workflow_run("one_core")  # started when the tests were collected (conftest)
     assert proc.wait(timeout=1800) == 0, out.read_text()[-3000:]
     outputs = ["results/library", "results/build_parts", "results/build_edge_sets", "results/measure_scan"]
     for rule in ("fit_body", "correct_texture", "render_texture"):
