@@ -1,5 +1,7 @@
 import logging
+import os
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -187,7 +189,7 @@ def _start_run(tmp_path_factory, name: str):
         out = w / "snakemake.out"
         with open(out, "w") as f:
             cmd = [*SNAKEMAKE, "--cores", str(RUN_CORES[name])]
-            proc = subprocess.Popen(cmd, cwd=w, stdout=f, stderr=subprocess.STDOUT)
+            proc = subprocess.Popen(cmd, cwd=w, stdout=f, stderr=subprocess.STDOUT, start_new_session=True)
         _RUNS[name] = (w, proc, out)
     return _RUNS[name]
 
@@ -205,9 +207,9 @@ def pytest_collection_finish(session):
 
 
 def pytest_sessionfinish(session):
-    for _, proc, _ in _RUNS.values():
+    for _, proc, _ in _RUNS.values():  # a run cut short (-x, ^C): it and its jobs
         if proc.poll() is None:
-            proc.kill()
+            os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
     _RUNS.clear()
 
