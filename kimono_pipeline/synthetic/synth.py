@@ -210,7 +210,7 @@ def run_synth(
         "units": "mm",
         "body_cm": {key: float(body[key]) for key in BODY_KEYS if body.get(key) is not None},
         "scanner": {
-            "kind": "virtual (kimono_pipeline.synthetic.scanner)",
+            "kind": "virtual (kimono_pipeline.scanner)",  # as the shipped meta.yaml files say
             "views": 16,
             "noise_mm": s.noise_mm,
             "poisson_depth": s.poisson_depth,
