@@ -38,7 +38,7 @@ import yaml
 
 from kimono_pipeline import fit as fm
 from kimono_pipeline.config import load_manifest
-from kimono_pipeline.io import load_template
+from kimono_pipeline.io import load_library, load_template
 from kimono_pipeline.library import build as library
 from kimono_pipeline.library.edge_sets import load_edge_sets
 from kimono_pipeline.tailoring.sizing import sizing_options
@@ -151,7 +151,7 @@ def main() -> None:
     a = ap.parse_args()
     cfg = yaml.safe_load(Path(a.config).read_text())
     res_dir = Path(a.results)
-    lib = fm.load_library(res_dir / "library/library.npz")
+    lib = load_library(res_dir / "library/library.npz")
     pm = {p: cfg["parts"][p]["measurements"] for p in cfg["parts"]}
     settings = fm.settings_from_config(cfg["fit"])
     sizing = sizing_options(cfg["sizing"])

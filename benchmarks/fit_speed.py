@@ -22,6 +22,7 @@ import numpy as np
 import yaml
 
 from kimono_pipeline import fit as fm
+from kimono_pipeline.io import load_library
 from kimono_pipeline.mesh.measure import dimensions
 from kimono_pipeline.tailoring.sizing import sizing_options
 
@@ -33,7 +34,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=50)
     a = ap.parse_args()
     cfg = yaml.safe_load(open(a.config))
-    lib = fm.load_library(a.library)
+    lib = load_library(a.library)
     pm = {p: cfg["parts"][p]["measurements"] for p in cfg["parts"]}
     sizing = sizing_options(cfg["sizing"])
     t0 = time.perf_counter()

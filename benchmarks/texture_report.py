@@ -31,7 +31,7 @@ from fit_report import FRESH, kabsch_vertex_errors, loo_library
 from kimono_pipeline import fit as fm
 from kimono_pipeline import texture
 from kimono_pipeline.config import load_manifest
-from kimono_pipeline.io import load_template
+from kimono_pipeline.io import load_library, load_template
 from kimono_pipeline.library import build as library
 from kimono_pipeline.library.edge_sets import load_edge_sets
 from kimono_pipeline.mesh.measure import grain_report
@@ -107,7 +107,7 @@ def show(name, r):
 
 def main() -> None:
     cfg = yaml.safe_load(Path("config.yaml").read_text())
-    lib = fm.load_library("results/library/library.npz")
+    lib = load_library("results/library/library.npz")
     t = load_template(cfg["template"])
     pm = {p: cfg["parts"][p]["measurements"] for p in cfg["parts"]}
     settings = fm.settings_from_config(cfg["fit"])

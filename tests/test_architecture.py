@@ -200,18 +200,22 @@ def _package_sources():
 @pytest.mark.parametrize(
     "script, needs, not_needed",
     [
-        ("fit_body", {"fit.py", "tailoring/sizing.py", "io.py"}, {"scan/clean.py", "correspond/solver.py"}),
+        (
+            "fit_body",
+            {"fit/fitter.py", "fit/stage.py", "tailoring/sizing.py", "io.py"},
+            {"scan/clean.py", "correspond/solver.py"},
+        ),
         (
             "clean_scan",
             {"scan/clean.py", "scan/files.py"},
-            {"fit.py", "correspond/solver.py", "texture/uv.py"},
+            {"fit/fitter.py", "correspond/solver.py", "texture/uv.py"},
         ),
         (
             "correspond_scan",
             {"correspond/solver.py", "correspond/openings.py", "mesh/arap.py"},
-            {"fit.py", "scan/clean.py", "texture/uv.py"},
+            {"fit/fitter.py", "scan/clean.py", "texture/uv.py"},
         ),
-        ("correct_texture", {"texture/stage.py", "texture/cloth.py", "fit.py"}, {"scan/register.py"}),
+        ("correct_texture", {"texture/stage.py", "texture/cloth.py", "fit/fitter.py"}, {"scan/register.py"}),
     ],
 )
 def test_rules_depend_on_the_modules_their_script_runs(script, needs, not_needed):

@@ -32,7 +32,7 @@ def installed(tmp_path_factory):
     src = tmp / "src"
     src.mkdir()
     files = subprocess.run(
-        ["git", "ls-files", "pyproject.toml", "README.md", "kimono_pipeline"],
+        ["git", "ls-files", "-co", "--exclude-standard", "pyproject.toml", "README.md", "kimono_pipeline"],
         cwd=ROOT, capture_output=True, text=True, check=True,
     ).stdout.split()  # fmt: skip
     for f in files:
