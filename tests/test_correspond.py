@@ -356,6 +356,17 @@ def test_reruns_are_byte_identical(tmp_path, base_9AR_processed):
     assert (tmp_path / "a.json").read_bytes() == (done / "correspond.json").read_bytes()
 
 
+def test_reruns_without_a_body_are_byte_identical(tmp_path, base_9AR_processed):
+    """The path without the scan's body (every stretch measured on the fit), twice."""
+    reg = base_9AR_processed / "registered.ply"
+    for k in ("a", "b"):
+        run(reg, TEMPLATE, tmp_path / f"{k}.ply", tmp_path / f"{k}.json")
+    assert (tmp_path / "a.ply").read_bytes() == (tmp_path / "b.ply").read_bytes()
+    assert (tmp_path / "a.json").read_bytes() == (tmp_path / "b.json").read_bytes()
+    # and it is another fit than the sized one
+    assert (tmp_path / "a.ply").read_bytes() != (base_9AR_processed / "corresponded.ply").read_bytes()
+
+
 def test_a_closed_surface_and_broken_files_are_refused(tmp_path):
     s = trimesh.creation.icosphere(subdivisions=5, radius=70.0)
     write_ply(tmp_path / "sphere.ply", s.vertices + [0, 75, 0], s.faces)
