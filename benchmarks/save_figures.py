@@ -1,7 +1,7 @@
 """Run the benchmark and truth-comparison scripts and keep what they print.
 
 Run after the main job: .venv/bin/python benchmarks/save_figures.py [NAME ...]
-(all of them take about 15 minutes on 2 cores).
+(all of them take about 30 minutes on 2 cores; scan_variants about 12).
 
 Each script's standard output is kept whole in ``benchmarks/figures/<NAME>.json``
 with its ``name: value`` lines parsed, the command that made it, the commit and the
@@ -37,6 +37,11 @@ SCRIPTS = {
     "texture": ("texture_report.py", [], "UV correction against the true UVs (issue 6)"),
     "uv_floor": ("uv_floor.py", [], "the least stretch and shear any UV map of the garments has (issue 6)"),
     "serve": ("serve_latency.py", [], "try-on latency in headless chromium (issue 8)"),
+    "scan_variants": (
+        "scan_variants.py",
+        [],
+        "three shipped scans in every format, axis, colour, clutter, occlusion and density (issue 28)",
+    ),
 }
 FIGURE = re.compile(r"^\s*([A-Za-z_][\w]*): (-?[\d.]+)\b", flags=re.M)
 
