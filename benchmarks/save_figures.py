@@ -1,7 +1,7 @@
 """Run the benchmark and truth-comparison scripts and keep what they print.
 
 Run after the main job: .venv/bin/python benchmarks/save_figures.py [NAME ...]
-(all of them take about 30 minutes on 2 cores; scan_variants about 12).
+(the others take about 15 minutes on 2 cores, scan_variants about 12 more).
 
 Each script's standard output is kept whole in ``benchmarks/figures/<NAME>.json``
 with its ``name: value`` lines parsed, the command that made it, the commit and the

@@ -6,6 +6,12 @@ vertex colours, with a turntable disc under the dress form's stand and a large s
 box far from the garment, each optional. The additions are placed in the template
 frame (cm) and carried into the scan's frame (mm) by the true pose, so only tests
 and benchmarks may call this (it reads ``truth/``). Deterministic.
+
+``write_case`` writes a shipped scan as another scanner would (:data:`CASES`: PLY in
+ASCII, OBJ with a texture atlas, GLB, STL, metres, other up axes with and without
+``up:``, a hole in a sleeve, a million vertices), with the true pose carried into the
+file's frame; ``process`` runs clean, register and correspond on a scan directory and
+gives the correspondence error against the truth (benchmarks/scan_variants.py).
 """
 
 from __future__ import annotations
