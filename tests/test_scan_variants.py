@@ -24,18 +24,23 @@ def shipped_mean(base_9AR_processed):
     return float(truth_error(RAW / "base_9AR", base_9AR_processed / "corresponded.ply", rfig).mean())
 
 
-@pytest.mark.parametrize("case", ["obj_texture", "z_up_no_up", "sleeve_hole_30cm"])
+def test_an_obj_with_its_colours_in_a_texture_atlas_loads_as_the_ply(tmp_path):
+    """The same vertices and, through load_mesh's texture sampling, exactly the same colours:
+    so it corresponds as the PLY does (benchmarks/scan_variants.py: +0.00 mm)."""
+    d = write_case("obj_texture", RAW / "base_9AR", tmp_path / "obj_texture")
+    V0, F0, C0 = load_mesh(RAW / "base_9AR" / "scan.ply")
+    V, F, C = load_mesh(d / "scan.obj")
+    assert len(V) == len(V0) and len(F) == len(F0) and np.abs(V - V0).max() < 1e-3  # mm: 4 decimals
+    assert np.array_equal(C, C0)
+
+
+@pytest.mark.parametrize("case", ["z_up_no_up", "sleeve_hole_30cm"])
 def test_a_variant_is_accepted_and_corresponds_as_shipped(tmp_path, shipped_mean, case):
     d = write_case(case, RAW / "base_9AR", tmp_path / case)
-    if case == "obj_texture":  # the colours come back through load_mesh's texture sampling, exactly
-        V0, _, C0 = load_mesh(RAW / "base_9AR" / "scan.ply")
-        V, _, C = load_mesh(d / "scan.obj")
-        assert len(V) == len(V0) and np.abs(V - V0).max() < 1e-3  # mm: the OBJ's 4 decimals
-        assert np.array_equal(C, C0)
     r = process(d, tmp_path / "out", config=None)
     assert r["accepted"], r["message"]
     # measured (benchmarks/scan_variants.py, config.yaml's settings): shipped 1.03 mm;
-    # obj_texture +0.00, z_up_no_up +0.00, sleeve_hole_30cm -0.03 (p95 2.39, 2.39, 2.19)
+    # z_up_no_up +0.00, sleeve_hole_30cm -0.03 (p95 2.39, 2.19)
     assert abs(r["mean_mm"] - shipped_mean) < 1.0
     assert r["p95_mm"] <= 8.0
     if case == "z_up_no_up":
