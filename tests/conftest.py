@@ -67,7 +67,7 @@ def seven_kimono(kimono_of):
     return [kimono_of(b) for b in SEVEN_BODIES]
 
 
-def _truth_library(kimono_of, rows: bool):
+def _truth_library(rows: bool):
     from kimono_pipeline.io import load_template
     from kimono_pipeline.library import build as library
     from kimono_pipeline.library import edge_sets as es
@@ -82,7 +82,11 @@ def _truth_library(kimono_of, rows: bool):
         t["V"], t["F"], definitions, fp, names, {p: CFG["parts"][p]["dimensions"] for p in names}
     )
     bodies = [BASE] + [b for b in TARGETS if b["id"] in LIBRARY_IDS]
-    shapes = [kimono_of(b).V for b in bodies]
+    # the generator's garments in the template's topology are the shipped scans' true
+    # correspondences (float32 cm: 7.6e-6 cm from kimono_for's on base_9AR; make-raw-scans writes them)
+    shapes = [
+        np.load(ROOT / "raw_scans" / b["id"] / "truth" / "correspondence.npy").astype(float) for b in bodies
+    ]
     dims = None
     if rows:
         dims = {b["id"]: body_dimensions(b) for b in bodies}
@@ -105,14 +109,14 @@ def _truth_library(kimono_of, rows: bool):
 def truth_library(kimono_of):
     """A library of the virtual tailor's own garments for base + LIBRARY_IDS (perfect
     correspondence), and the tailor's garment for FRESH: (library arrays, Kimono)."""
-    return _truth_library(kimono_of, rows=False), kimono_of(FRESH)
+    return _truth_library(rows=False), kimono_of(FRESH)
 
 
 @pytest.fixture(scope="session")
-def truth_library_rows(kimono_of):
+def truth_library_rows():
     """The same library with every garment moved to the template's rows by its
     body's key rows, as the workflow builds it (library arrays)."""
-    return _truth_library(kimono_of, rows=True)
+    return _truth_library(rows=True)
 
 
 @pytest.fixture(scope="session")

@@ -177,3 +177,15 @@ def test_bad_mesh_files_are_refused_naming_them(tmp_path):
     (d / "scan.glb").write_bytes(b"glTF\x02\x00\x00\x00garbage")
     with pytest.raises(ManifestError, match=r"scan.glb: cannot read GLB"):
         load_scan(d)
+
+
+def test_a_dress_form_scan_not_yet_used_is_said_in_clean_json(tmp_path):
+    from kimono_pipeline.scan.clean import run as clean_run
+
+    d = _scan_dir(tmp_path, {"dress_form": "../form"})
+    fig = clean_run(d, tmp_path / "c.ply", tmp_path / "c.json")
+    assert fig["dress_form"] == {
+        "given": "../form",
+        "used": False,
+        "why": "a scan of the bare dress form is not used yet; the form is removed by shape and colour",
+    }

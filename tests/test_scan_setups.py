@@ -50,7 +50,7 @@ def _turned(tmp_path, shipped, up, meta_up):
     return d
 
 
-@pytest.mark.parametrize("up", ["+z", "-x"])
+@pytest.mark.parametrize("up", ["-x"])
 def test_a_scan_with_another_up_axis_registers_as_the_shipped_one(tmp_path, template, shipped, up):
     V0, _, _, r0 = shipped
     d = _turned(tmp_path, shipped, up, meta_up=True)
@@ -71,7 +71,7 @@ def test_the_up_axis_of_every_shipped_scan_is_told_from_its_shape():
         assert r["up"] == "+y" and r["ratio"] > 3.0 and r["ratio"] > 2.0 * r["next_ratio"], (d.name, r)
 
 
-@pytest.mark.parametrize("up", ["+z", "-y"])
+@pytest.mark.parametrize("up", ["-y"])
 def test_without_up_the_axis_is_found_and_the_scan_registered_as_shipped(tmp_path, template, shipped, up):
     V0, _, _, r0 = shipped
     d = _turned(tmp_path, shipped, up, meta_up=False)

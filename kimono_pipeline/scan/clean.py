@@ -12,6 +12,7 @@ hem, cuffs and neckline stay open. Units: those of the scan (meta.yaml).
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +21,8 @@ from ..io import write_json, write_ply
 from ..mesh.topology import vertex_components
 from .files import load_scan
 from .form import shape_steps
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -263,6 +266,11 @@ def run(scan_dir, out_ply, out_json, **settings) -> dict:
         V, F, colors, settings=CleanSettings(**settings), unit=meta.get("units"), up=meta.get("up")
     )
     fig["unit"] = meta.get("units", "unknown")
+    if meta.get("dress_form"):
+        # a form scan is not used yet: say so where the user looks, never drop it silently
+        why = "a scan of the bare dress form is not used yet; the form is removed by shape and colour"
+        fig["dress_form"] = {"given": meta["dress_form"], "used": False, "why": why}
+        log.warning("%s: dress_form %s: %s", scan_dir, meta["dress_form"], why)
     write_ply(out_ply, Vo, Fo, Co, comment=f"cleaned scan; units: {fig['unit']}")
     write_json(out_json, fig)
     return fig
