@@ -2,6 +2,7 @@
 without cycles; the public API resolves; each rule depends on the modules it runs."""
 
 import ast
+import functools
 import importlib
 from pathlib import Path
 
@@ -184,15 +185,17 @@ def test_user_errors_share_one_base_and_bugs_are_not_among_them():
 
 
 def _package_sources():
-    """common.smk's package_sources, run outside Snakemake on this checkout."""
+    """common.smk's package_sources (and the _package_imports it uses), run outside
+    Snakemake on this checkout."""
     lines = (ROOT / "workflow/rules/common.smk").read_text(encoding="utf-8").splitlines(keepends=True)
-    start = next(k for k, line in enumerate(lines) if line.startswith("def package_sources("))
-    end = next(k for k in range(start + 1, len(lines)) if lines[k].strip() and not lines[k][0].isspace())
+    start = next(k for k, line in enumerate(lines) if line.startswith("@functools.cache"))
+    last = next(k for k, line in enumerate(lines) if line.startswith("def package_sources("))
+    end = next(k for k in range(last + 1, len(lines)) if lines[k].strip() and not lines[k][0].isspace())
 
     class Workflow:
         basedir = str(ROOT)
 
-    ns = {"ast": ast, "Path": Path, "workflow": Workflow}
+    ns = {"ast": ast, "functools": functools, "Path": Path, "workflow": Workflow}
     exec(compile("".join(lines[start:end]), "common.smk", "exec"), ns)
     return ns["package_sources"]
 

@@ -1,6 +1,7 @@
 # Sheet loading, validation and input functions. The package does the checks so
 # the workflow and the CLI give the same messages (file, row, field).
 import ast
+import functools
 import sys
 from pathlib import Path
 
@@ -28,11 +29,32 @@ FIGURE_JSONS = [
 ]
 
 
+@functools.cache
+def _package_imports(path):
+    """The package modules a file imports from, as (module, names) pairs, absolute."""
+    base = Path(workflow.basedir)
+    pkg = ".".join(path.relative_to(base).with_suffix("").parts)
+    pkg = pkg[: -len(".__init__")] if pkg.endswith(".__init__") else pkg.rpartition(".")[0]
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if not isinstance(node, ast.ImportFrom):
+            continue
+        if node.level:
+            parts = pkg.split(".")
+            mod = ".".join(parts[: len(parts) - node.level + 1] + [node.module or ""]).strip(".")
+        else:
+            mod = node.module or ""
+        if mod.split(".")[0] == "kimono_pipeline":
+            out.append((mod, tuple(a.name for a in node.names)))
+    return tuple(out)
+
+
 def package_sources(script):
     """The package's source files that workflow/scripts/<script>.py runs: the modules it
     imports and theirs, transitively, with each package's __init__.py (run on import,
     but its own imports are followed only where a script or module imports from that
     package itself). As a rule's input, a change to the fit reruns the fits, not the scans.
+    Each file is parsed once per workflow (_package_imports).
     """
     base = Path(workflow.basedir)
     seen, todo = set(), [base / "workflow/scripts" / f"{script}.py"]
@@ -42,22 +64,8 @@ def package_sources(script):
         return p / "__init__.py" if p.is_dir() else p.with_suffix(".py")
 
     while todo:
-        f = todo.pop()
-        tree = ast.parse(f.read_text(encoding="utf-8"))
-        pkg = ".".join(f.relative_to(base).with_suffix("").parts)
-        pkg = pkg[: -len(".__init__")] if pkg.endswith(".__init__") else pkg.rpartition(".")[0]
-        for node in ast.walk(tree):
-            if not isinstance(node, ast.ImportFrom):
-                continue
-            if node.level:
-                parts = pkg.split(".")
-                mod = ".".join(parts[: len(parts) - node.level + 1] + [node.module or ""]).strip(".")
-            else:
-                mod = node.module or ""
-            if mod.split(".")[0] != "kimono_pipeline":
-                continue
-            targets = [mod] + [f"{mod}.{a.name}" for a in node.names]
-            for t in targets:
+        for mod, names in _package_imports(todo.pop()):
+            for t in [mod] + [f"{mod}.{n}" for n in names]:
                 g = module_file(t)
                 if not g.is_file():
                     continue
@@ -68,14 +76,6 @@ def package_sources(script):
                     seen.add(g)
                     todo.append(g)
     return sorted(str(p) for p in seen)
-
-
-report: "../report/workflow.rst"
-
-
-wildcard_constraints:
-    scan="|".join(SCAN_IDS),
-    body="|".join(BODY_NAMES),
 
 
 def scan_files(wildcards):
