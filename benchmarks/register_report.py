@@ -18,7 +18,7 @@ from kimono_pipeline.scan.clean import run as clean
 from kimono_pipeline.scan.register import run
 
 RAW = Path("raw_scans")
-times = []
+times, errs, axes = [], [], []
 with tempfile.TemporaryDirectory() as tmp:
     for row in load_manifest(RAW / "manifest.tsv"):
         d = RAW / row["id"]
@@ -30,12 +30,20 @@ with tempfile.TemporaryDirectory() as tmp:
         C = np.array(fig["matrix_scan_to_template"]) @ pose
         rot = np.degrees(np.arccos(np.clip((np.trace(C[:3, :3]) - 1) / 2, -1, 1)))
         true = np.load(d / "truth" / "correspondence.npy").astype(float)
-        err = np.linalg.norm(true @ C[:3, :3].T + C[:3, 3] - true, axis=1)
+        D = true @ C[:3, :3].T + C[:3, 3] - true
+        err = np.linalg.norm(D, axis=1)
+        errs.append(err.mean())
+        axes.append(D.mean(axis=0))
         print(
             f"{row['id']:12s} {times[-1]:.1f}s fitness {fig['fitness']:.3f} "
             f"rmse {fig['inlier_rmse_cm']:.2f} cm rot_err {rot:.2f} deg "
             f"surface_displacement mean {err.mean():.2f} max {err.max():.2f} cm "
+            f"(x y z {10 * D.mean(axis=0)[0]:+.2f} {10 * D.mean(axis=0)[1]:+.2f} {10 * D.mean(axis=0)[2]:+.2f} mm) "
             f"(clean: {cfig['mannequin_vertices_removed']} mannequin vertices, "
             f"{cfig['components_removed']} components, {cfig['holes_closed']} holes closed)"
         )
 print(f"register_s_median: {np.median(times):.2f}")
+print(f"surface_displacement_mean_mm: {10 * np.mean(errs):.2f}")
+print(f"surface_displacement_worst_scan_mm: {10 * np.max(errs):.2f}")
+for k, name in enumerate("xyz"):
+    print(f"offset_{name}_mean_abs_mm: {10 * np.mean(np.abs(np.array(axes)[:, k])):.2f}")

@@ -2,12 +2,17 @@
 
 Uses only what a real scan offers (docs/design.md, "Frames and comparisons"): the
 upright axis (the scanner tilts by a few degrees at most), the hem (worn just
-above the floor, so at the same height for every size), and the garment's
-shape. It expects a cleaned scan (``clean_scan``: no stand below the hem). Yaw is unknown:
-several yaw hypotheses are each refined by rigid point-to-plane ICP against
-points sampled on the base template; the best fitness (then RMSE) wins and a
-robust (Tukey) ICP refines it. The scale is the unit conversion and is never
-fitted, because a kimono of another size must keep its size.
+above the floor, so at the same height for every size), the back's left-right
+symmetry, and the garment's shape. It expects a cleaned scan (``clean_scan``: no
+stand below the hem). Yaw is unknown: several yaw hypotheses are each refined by
+rigid point-to-plane ICP against points sampled on the base template; the best
+fitness (then RMSE) wins and a robust (Tukey) ICP refines it. ICP slides a kimono
+of another size to overlap the base template, so the height is then set by the
+hem line (the open bottom boundary, weighted by length) and x by the mirror
+symmetry of the back: features of the whole garment that a disc under the stand,
+a stray object or a missing sleeve bottom barely move, unlike extreme points.
+The figures are measured on that final pose. The scale is the unit conversion and
+is never fitted, because a kimono of another size must keep its size.
 
 Units: the result maps scan coordinates (the unit of meta.yaml) to template
 centimetres.
@@ -22,6 +27,7 @@ import numpy as np
 from ..config import scan_mesh_path
 from ..errors import RegistrationError
 from ..io import load_template, round_floats, write_json, write_ply
+from ..mesh.topology import vertex_components
 from .files import UNIT_TO_CM, detect_unit, load_scan
 
 
@@ -44,6 +50,13 @@ class RegisterSettings:
         ``fine_corr`` for a plausible registration.
     max_rmse : float
         Largest inlier RMSE for a plausible registration, cm.
+    hem_band : float
+        Height above the lowest boundary in which boundary edges count as
+        the hem line, cm (the hem is level within 1 cm on the shipped scans;
+        the cuffs and the 身八つ口 lie 50 cm higher).
+    mirror_radius : float
+        A mirrored point of the back with no scan point within this distance
+        is ignored by the symmetry estimate, cm (a hole, a missing sleeve).
     max_tilt_deg : float
         Largest angle between the scan's up axis (meta.yaml's ``up``, or the one
         :func:`detect_up` finds) and the registered kimono's: a kimono on a stand
@@ -60,6 +73,8 @@ class RegisterSettings:
     max_corr: float = 6.0  # cm, coarse ICP
     fine_corr: float = 2.0  # cm, final ICP
     tukey_k: float = 1.0  # cm
+    hem_band: float = 8.0  # cm
+    mirror_radius: float = 2.0  # cm
     min_fitness: float = 0.6
     max_rmse: float = 1.2  # cm
     max_tilt_deg: float = 20.0
@@ -152,6 +167,124 @@ def detect_up(V: np.ndarray) -> dict:
     }
 
 
+def hem_height(X: np.ndarray, F: np.ndarray, band: float, *, pieces: np.ndarray | None = None) -> float:
+    """The height of a kimono's hem line: the length-weighted median height of its
+    lowest boundary edges.
+
+    Parameters
+    ----------
+    X : (n, 3) float
+        Vertices, upright (+Y up), cm.
+    F : (m, 3) int
+        Triangles.
+    band : float
+        Boundary edges whose midpoints lie within this of the lowest one's count, cm.
+    pieces : (n,) bool, optional
+        The vertices of the garment's pieces: only faces of these count (a
+        turntable's rim, a separate piece, is a boundary too).
+
+    Returns
+    -------
+    float
+        The height, cm; NaN for a mesh without boundary.
+
+    Weighted by length, a dense scan's hem counts as much as a coarse one's, and a
+    hole near the hem (a short loop) moves it little.
+    """
+    if pieces is not None:
+        F = F[pieces[F].all(axis=1)]
+    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    E, counts = np.unique(E, axis=0, return_counts=True)
+    B = E[counts == 1]
+    if not len(B):
+        return float("nan")
+    h = X[B, 1].mean(axis=1)
+    w = np.linalg.norm(X[B[:, 0]] - X[B[:, 1]], axis=1)
+    m = h <= h.min() + band
+    h, w = h[m], w[m]
+    order = np.argsort(h, kind="stable")
+    cw = np.cumsum(w[order])
+    return float(h[order][np.searchsorted(cw, 0.5 * cw[-1])])
+
+
+def garment_pieces(X: np.ndarray, F: np.ndarray, template_points: np.ndarray, distance: float) -> np.ndarray:
+    """The vertices of the connected pieces that lie on the template: those of which
+    at least half the vertices have a template point within ``distance``.
+
+    A scan of a kimono falls into a few pieces (the ohashori fold parts the skirt from
+    the upper body); a turntable or a box left in lies mostly off the template.
+
+    Parameters
+    ----------
+    X : (n, 3) float
+        Vertices, rigidly aligned with the template, cm.
+    F : (m, 3) int
+    template_points : (k, 3) float
+        Points on the template, cm.
+    distance : float
+        cm.
+
+    Returns
+    -------
+    (n,) bool
+    """
+    from scipy.spatial import cKDTree  # noqa: PLC0415
+
+    comp = vertex_components(F, len(X))
+    d, _ = cKDTree(template_points).query(X, distance_upper_bound=distance)
+    share = np.bincount(comp, weights=np.isfinite(d)) / np.bincount(comp)
+    return share[comp] >= 0.5
+
+
+def mirror_offset(X: np.ndarray, N: np.ndarray, radius: float, iterations: int = 10) -> float:
+    """The x of the plane the back of a kimono is mirror-symmetric about.
+
+    The back (z below the median; +Z is the wearer's front) has one symmetry plane
+    x = c, the centre-back seam; the fronts overlap left over right and are left
+    out. Each iteration mirrors the back about x = c and moves c by half the
+    point-to-plane least-squares x-offset of the mirrored points to their nearest
+    back points (those within ``radius``): along the flat back panel a nearest
+    point slides freely, so only the offsets along the normals (sleeves' ends,
+    side seams, the curve of the back) say where the plane is.
+
+    Parameters
+    ----------
+    X : (n, 3) float
+        Points after a rigid alignment with the template (x = 0 its axis), cm.
+    N : (n, 3) float
+        Their unit normals.
+    radius : float
+        Mirrored points with no point within this are ignored, cm.
+    iterations : int
+
+    Returns
+    -------
+    float
+        c, cm.
+    """
+    from scipy.spatial import cKDTree  # noqa: PLC0415
+
+    back = X[:, 2] < np.median(X[:, 2])
+    B, NB = X[back], N[back]
+    tree = cKDTree(B)
+    c = 0.0
+    for _ in range(iterations):
+        Mi = B.copy()
+        Mi[:, 0] = 2.0 * c - B[:, 0]
+        d, j = tree.query(Mi, distance_upper_bound=radius)
+        ok = np.isfinite(d)
+        n = NB[j[ok]]
+        den = float(np.sum(n[:, 0] ** 2))
+        if den < 1e-9:
+            break
+        # min over delta of sum (n . (m + delta e_x - q))^2; mirrored points move 2x the plane
+        delta = -float(np.sum(n[:, 0] * np.einsum("ij,ij->i", n, Mi[ok] - B[j[ok]]))) / den
+        c += 0.5 * delta
+        if abs(delta) < 1e-4:
+            break
+    return c
+
+
 def _yaw(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
@@ -159,6 +292,7 @@ def _yaw(a: float) -> np.ndarray:
 
 def register(
     V: np.ndarray,
+    F: np.ndarray,
     unit: str | None,
     template_V: np.ndarray,
     template_F: np.ndarray,
@@ -172,6 +306,8 @@ def register(
     ----------
     V : (n, 3) float
         The cleaned scan's vertices, in the file's unit.
+    F : (m, 3) int
+        Its triangles (the hem line is its lowest boundary).
     unit : str or None
         ``"mm"``, ``"cm"`` or ``"m"`` from meta.yaml; None: told from the size
         (:func:`~kimono_pipeline.scan.files.detect_unit`).
@@ -190,7 +326,10 @@ def register(
         ``matrix`` (4, 4) float, homogeneous scan coordinates (file unit) ->
         template cm; ``scale`` (cm per file unit); ``unit`` and ``unit_source``
         (``"meta.yaml"`` or ``"detected from the size"``); ``fitness`` and
-        ``inlier_rmse_cm`` of the final ICP; ``yaw_deg`` and ``tilt_deg`` (of
+        ``inlier_rmse_cm`` on the final pose (the share of the scan's samples
+        with a template sample within ``fine_corr``, and their RMS distance);
+        ``shift_cm`` (the (x, y) moves after ICP, by the back's symmetry and
+        the hem line, which is set to the template's); ``yaw_deg`` and ``tilt_deg`` (of
         the scan's up axis), degrees; ``hypotheses``: per start yaw
         ``{"yaw0_deg", "fitness", "rmse"}``; ``up``, ``up_source``
         (``"meta.yaml"`` or ``"detected from the shape"``) and ``up_shape``
@@ -269,14 +408,24 @@ def register(
             + (hint if up_source != "meta.yaml" else "")
         )
     T = np.array(r.transformation)
-    # ICP slides a kimono of another size to overlap the base template; the pose
-    # the scanner applied is fixed instead by the hem (worn just above the floor,
-    # at the same height for every size: the template's lowest point) and the
-    # left-right symmetry of the sleeves (the axis is x = 0)
+    # the voxel samples: equally dense for every scan
+    S = np.asarray(src.points) @ T[:3, :3].T + T[:3, 3]
+    dx = -mirror_offset(S, np.asarray(src.normals) @ T[:3, :3].T, s.mirror_radius)
     Q = P @ T[:3, :3].T + T[:3, 3]
-    T[1, 3] -= np.percentile(Q[:, 1], 0.05) - float(np.min(template_V[:, 1]))
-    lo, hi = np.percentile(Q[:, 0], [0.05, 99.95])
-    T[0, 3] -= 0.5 * (lo + hi)
+    dy = hem_height(template_V, template_F, s.hem_band) - hem_height(
+        Q, F, s.hem_band, pieces=garment_pieces(Q, F, tpts, s.max_corr)
+    )
+    if not np.isfinite(dy):
+        raise RegistrationError("the scan has no open boundary, so no hem line to set its height by")
+    T[0, 3] += dx
+    T[1, 3] += dy
+    final = reg.evaluate_registration(src, tgt, s.fine_corr, T)
+    if final.fitness < s.min_fitness or final.inlier_rmse > s.max_rmse:
+        raise RegistrationError(
+            f"registration is implausible on the pose set by the hem and the symmetry (moved "
+            f"x {dx:+.1f} cm, y {dy:+.1f} cm from ICP's): fitness {final.fitness:.3f} "
+            f"(need >= {s.min_fitness}), inlier RMSE {final.inlier_rmse:.2f} cm (need <= {s.max_rmse})"
+        )
     M = T @ np.diag([scale, scale, scale, 1.0])
     R = M[:3, :3] / scale
     t_up = R.T @ np.array([0.0, 1.0, 0.0])  # the template's up in the up-turned scan's coordinates
@@ -295,8 +444,9 @@ def register(
         "scale": scale,
         "unit": unit,
         "unit_source": source_unit,
-        "fitness": float(r.fitness),
-        "inlier_rmse_cm": float(r.inlier_rmse),
+        "fitness": float(final.fitness),
+        "inlier_rmse_cm": float(final.inlier_rmse),
+        "shift_cm": [dx, dy],
         "yaw_deg": float(np.degrees(np.arctan2(R[0, 2], R[0, 0]))),
         "tilt_deg": tilt,
         "up": up,
@@ -344,7 +494,7 @@ def run(scan_dir, template_dir, out_ply, out_json, *, ply=None, **settings) -> d
     t = load_template(template_dir)
     TV, TF = t["V"], t["F"]
     try:
-        r = register(V, meta.get("units"), TV, TF, up=meta.get("up"), settings=RegisterSettings(**settings))
+        r = register(V, F, meta.get("units"), TV, TF, up=meta.get("up"), settings=RegisterSettings(**settings))
     except RegistrationError as exc:
         cleaned = f" (cleaned: {ply})" if ply is not None else ""
         raise RegistrationError(f"{scan_mesh_path(scan_dir, meta)}{cleaned}: {exc}") from None
