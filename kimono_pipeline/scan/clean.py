@@ -57,11 +57,12 @@ class CleanSettings:
     max_wall_tilt_deg : float
         Largest correction of the up axis by the skirt's wall normals (the
         scanner tilts up to 5 degrees; found within 0.02 degrees of the true tilt).
-    floor_bin, floor_peak_factor, floor_distance, max_floor_planes
-        A floor is a height bin of ``floor_bin`` holding more than
-        ``floor_peak_factor`` times the skirt's median bin (the turntable: 12 000
-        vertices in one bin against ~190; the stand's base: ~90, not one);
-        vertices within ``floor_distance`` of its plane or below go; at most
+    floor_bin, floor_min_area, floor_distance, max_floor_planes
+        A floor is a height bin of ``floor_bin`` in the bottom tenth holding at
+        least ``floor_min_area`` cm^2 of level faces (a turntable: 3 200 + 3 200
+        cm^2 in two bins, 4 900 + 750 on the photogrammetry profile's; the 13
+        shipped scans and the other profiles' garments and stands: 0 in every
+        bin); vertices within ``floor_distance`` of its plane or below go; at most
         ``max_floor_planes`` planes.
     hem_wall_distance, hem_sectors, hem_bin, hem_coverage
         The hem is the lowest ``hem_bin`` bin where the skirt's wall (within
@@ -101,7 +102,7 @@ class CleanSettings:
     min_up_margin: float = 1.5
     max_wall_tilt_deg: float = 10.0
     floor_bin: float = 0.5
-    floor_peak_factor: float = 5.0
+    floor_min_area: float = 500.0  # cm^2
     floor_distance: float = 0.5
     max_floor_planes: int = 2
     hem_wall_distance: float = 1.0

@@ -125,51 +125,58 @@ def upright(V: np.ndarray, F: np.ndarray, alive: np.ndarray, unit: str | None, u
     return {**out, "told": True, "up": up, "tilt_deg": tilt, "P": P}
 
 
-def floor_planes(P: np.ndarray, alive: np.ndarray, s) -> tuple[np.ndarray, list]:
+def floor_planes(P: np.ndarray, F: np.ndarray, alive: np.ndarray, s) -> tuple[np.ndarray, list]:
     """Floor or turntable planes at the bottom, and all below them.
 
-    A plane perpendicular to up is a spike of the height histogram: a bin of
-    ``floor_bin`` holding more than ``floor_peak_factor`` times the skirt's
-    median bin. Its points within 1 cm give a least-squares plane; the points
-    within ``floor_distance`` of it, and all below it, are removed. Repeated up
-    to ``max_floor_planes`` times.
+    A plane perpendicular to up is a height bin of ``floor_bin`` in the bottom
+    tenth that holds at least ``floor_min_area`` of level faces (normals within
+    18 degrees of up). Measured by area, not by vertex counts, it does not depend
+    on how densely or in what rows the scanner meshed the skirt. The level faces'
+    vertices within 1 cm of the bin give a least-squares plane; the points within
+    ``floor_distance`` of it, and all below it, are removed. Repeated up to
+    ``max_floor_planes`` times.
 
     Returns
     -------
     removed : (n,) bool
     planes : list of dict
-        ``height_cm``, ``tilt_deg``, ``vertices`` per plane found.
+        ``height_cm``, ``tilt_deg``, ``area_cm2`` (of the level faces in its bin)
+        and ``vertices`` (removed) per plane found.
     """
     removed = np.zeros(len(P), bool)
     planes = []
     for _ in range(s.max_floor_planes):
         a = alive & ~removed
         h = P[a, 1]
-        if len(h) < 100:
+        Fa = F[a[F].all(axis=1)]
+        if len(h) < 100 or not len(Fa):
             break
         lo, hi = np.percentile(h, [0.5, 99.5])
-        edges = np.arange(h.min(), hi + s.floor_bin, s.floor_bin)
-        counts, _ = np.histogram(h, edges)
-        mid = 0.5 * (edges[:-1] + edges[1:])
-        skirt = counts[(mid > lo + 0.1 * (hi - lo)) & (mid < lo + 0.4 * (hi - lo))]
-        bottom = mid < lo + 0.1 * (hi - lo)
-        if not bottom.any() or len(skirt) == 0:
+        n = np.cross(P[Fa[:, 1]] - P[Fa[:, 0]], P[Fa[:, 2]] - P[Fa[:, 0]])
+        area = 0.5 * np.linalg.norm(n, axis=1)
+        level = np.abs(n[:, 1]) > 0.95 * np.maximum(2.0 * area, 1e-12)
+        fh = P[Fa].mean(axis=1)[:, 1]
+        edges = np.arange(h.min(), lo + 0.1 * (hi - lo) + s.floor_bin, s.floor_bin)
+        if len(edges) < 2:
             break
-        k = int(np.argmax(np.where(bottom, counts, -1)))
-        if counts[k] <= s.floor_peak_factor * max(np.median(skirt), 1.0):
+        A, _ = np.histogram(fh[level], edges, weights=area[level])
+        k = int(np.argmax(A))
+        if A[k] < s.floor_min_area:
             break
-        idx = np.flatnonzero(a)
-        sel = idx[np.abs(P[idx, 1] - mid[k]) < 1.0]
-        c = P[sel].mean(axis=0)
-        n = np.linalg.svd(P[sel] - c, full_matrices=False)[2][2]
-        n = n * np.sign(n[1] or 1.0)
-        tilt = float(np.degrees(np.arccos(np.clip(n[1], -1, 1))))
+        mid = 0.5 * (edges[k] + edges[k + 1])
+        on = np.unique(Fa[level & (np.abs(fh - mid) < 1.0)])
+        c = P[on].mean(axis=0)
+        nrm = np.linalg.svd(P[on] - c, full_matrices=False)[2][2]
+        nrm = nrm * np.sign(nrm[1] or 1.0)
+        tilt = float(np.degrees(np.arccos(np.clip(nrm[1], -1, 1))))
         if tilt > s.max_wall_tilt_deg:
             break
-        d = (P[idx] - c) @ n
-        hit = idx[d < s.floor_distance]
+        idx = np.flatnonzero(a)
+        hit = idx[(P[idx] - c) @ nrm < s.floor_distance]
         removed[hit] = True
-        planes.append({"height_cm": float(c[1]), "tilt_deg": tilt, "vertices": int(len(hit))})
+        planes.append(
+            {"height_cm": float(c[1]), "tilt_deg": tilt, "area_cm2": float(A[k]), "vertices": int(len(hit))}
+        )
     return removed, planes
 
 
@@ -380,7 +387,7 @@ def shape_steps(V: np.ndarray, F: np.ndarray, alive: np.ndarray, unit, up, s) ->
         info["skipped"] = "the up axis is neither in meta.yaml nor clear from the shape"
         return masks, info
     P = fr["P"]
-    masks["floor"], info["floor_planes"] = floor_planes(P, alive, s)
+    masks["floor"], info["floor_planes"] = floor_planes(P, F, alive, s)
     alive &= ~masks["floor"]
     N = vertex_normals(P, F[alive[F].all(axis=1)])
     masks["stand"], info["hem_cm"] = below_hem(P, N, alive, s)

@@ -27,7 +27,7 @@ properties:
       min_up_margin: {type: number, minimum: 0}
       max_wall_tilt_deg: {type: number, minimum: 0, maximum: 90}
       floor_bin: {type: number, exclusiveMinimum: 0}
-      floor_peak_factor: {type: number, minimum: 0}
+      floor_min_area: {type: number, minimum: 0}
       floor_distance: {type: number, minimum: 0}
       max_floor_planes: {type: integer, minimum: 0}
       hem_wall_distance: {type: number, exclusiveMinimum: 0}
