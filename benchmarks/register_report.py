@@ -38,7 +38,7 @@ with tempfile.TemporaryDirectory() as tmp:
             f"{row['id']:12s} {times[-1]:.1f}s fitness {fig['fitness']:.3f} "
             f"rmse {fig['inlier_rmse_cm']:.2f} cm rot_err {rot:.2f} deg "
             f"surface_displacement mean {err.mean():.2f} max {err.max():.2f} cm "
-            f"(x y z {10 * D.mean(axis=0)[0]:+.2f} {10 * D.mean(axis=0)[1]:+.2f} {10 * D.mean(axis=0)[2]:+.2f} mm) "
+            "(x y z " + " ".join(f"{10 * v:+.2f}" for v in D.mean(axis=0)) + " mm) "
             f"(clean: {cfig['mannequin_vertices_removed']} mannequin vertices, "
             f"{cfig['components_removed']} components, {cfig['holes_closed']} holes closed)"
         )

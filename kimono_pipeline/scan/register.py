@@ -494,7 +494,9 @@ def run(scan_dir, template_dir, out_ply, out_json, *, ply=None, **settings) -> d
     t = load_template(template_dir)
     TV, TF = t["V"], t["F"]
     try:
-        r = register(V, F, meta.get("units"), TV, TF, up=meta.get("up"), settings=RegisterSettings(**settings))
+        r = register(
+            V, F, meta.get("units"), TV, TF, up=meta.get("up"), settings=RegisterSettings(**settings)
+        )
     except RegistrationError as exc:
         cleaned = f" (cleaned: {ply})" if ply is not None else ""
         raise RegistrationError(f"{scan_mesh_path(scan_dir, meta)}{cleaned}: {exc}") from None
