@@ -79,6 +79,11 @@ def main(argv=None) -> int:
     p.add_argument(
         "--template", default=None, help="template directory whose topology to use (default: rebuild)"
     )
+    p.add_argument(
+        "--profile",
+        default="virtual",
+        help="scanner profile: virtual (default), structured_light, photogrammetry or phone_lidar",
+    )
 
     p = sub.add_parser("make-raw-scans", help="regenerate the shipped raw_scans/")
     p.add_argument("--out", default="raw_scans")
@@ -291,10 +296,13 @@ def _dispatch(a) -> int:
                 print(f"{k:14s} {d[k]:8.2f} cm")
         return 0
     if a.cmd == "synth":
+        from .synthetic.profiles import PROFILES
         from .synthetic.synth import run_synth, template_spec
 
+        if a.profile not in PROFILES:
+            raise InputError(f"--profile: {a.profile!r} is not one of {', '.join(PROFILES)}")
         spec = template_spec() if a.template is None else _spec_from_template(a.template)
-        rep = run_synth(_body(a), seed=a.seed, out=a.out, spec=spec)
+        rep = run_synth(_body(a), seed=a.seed, out=a.out, spec=spec, profile=a.profile)
         print(json.dumps(rep))
         return 0
     if a.cmd == "make-raw-scans":

@@ -16,6 +16,7 @@ gives the correspondence error against the truth (benchmarks/scan_variants.py).
 
 from __future__ import annotations
 
+import functools
 import json
 import shutil
 from pathlib import Path
@@ -24,49 +25,10 @@ import numpy as np
 import yaml
 
 from kimono_pipeline.io import load_mesh, write_ply
+from kimono_pipeline.synthetic.mannequin import TURNTABLE, turntable  # noqa: F401 (the tests' too)
 
-#: cm, template frame: the turntable the stand stands on (the stand's base lies on y = 0)
-TURNTABLE = {"radius": 45.0, "thickness": 3.0, "top": 0.0, "spacing": 0.8}
 #: cm, template frame: a box (a chair, a cabinet) standing on the floor to the left of the garment
 STRAY = {"centre": (-175.0, 30.0, 20.0), "size": (30.0, 60.0, 30.0), "spacing": 1.0}
-
-
-def turntable(noise_cm: float = 0.05, seed: int = 0):
-    """A turntable's top and rim as a triangle mesh, cm, template frame.
-
-    Returns
-    -------
-    V : (n, 3) float
-    F : (m, 3) int
-    """
-    r, h, top, sp = (TURNTABLE[k] for k in ("radius", "thickness", "top", "spacing"))
-    rings = int(np.ceil(r / sp))
-    pts = [np.zeros((1, 2))]
-    for i in range(1, rings + 1):
-        ri = r * i / rings
-        k = max(6, int(np.ceil(2 * np.pi * ri / sp)))
-        a = 2 * np.pi * (np.arange(k) + 0.5 * (i % 2)) / k
-        pts.append(np.c_[ri * np.cos(a), ri * np.sin(a)])
-    xz = np.concatenate(pts)
-    from scipy.spatial import Delaunay  # noqa: PLC0415
-
-    F_top = Delaunay(xz).simplices
-    V_top = np.c_[xz[:, 0], np.full(len(xz), top), xz[:, 1]]
-    # the rim: a band of the outer ring's points, down to the floor
-    k = len(pts[-1])
-    levels = max(2, int(np.ceil(h / sp)) + 1)
-    ring = pts[-1]
-    V_rim = np.concatenate(
-        [np.c_[ring[:, 0], np.full(k, top - h * j / (levels - 1)), ring[:, 1]] for j in range(levels)]
-    )
-    j = np.arange(levels - 1)[:, None] * k
-    i = np.arange(k)[None, :]
-    a, b = (j + i).ravel(), (j + (i + 1) % k).ravel()
-    F_rim = np.concatenate([np.c_[a, b, a + k], np.c_[b, b + k, a + k]]) + len(V_top)
-    V = np.concatenate([V_top, V_rim])
-    F = np.concatenate([F_top, F_rim])
-    V = V + np.random.default_rng(seed).normal(0.0, noise_cm, V.shape)
-    return V, F
 
 
 def stray_box(noise_cm: float = 0.05, seed: int = 1):
@@ -166,11 +128,21 @@ CASES = (
     "turntable_and_box",
     "sleeve_hole_30cm",
     "dense_1M",
+    "profile_structured_light",
+    "profile_photogrammetry",
+    "profile_phone_lidar",
 )
 #: cm, template frame: the radius of the hole cut in a sleeve (``sleeve_hole_30cm``)
 SLEEVE_HOLE_RADIUS = 15.0
 #: vertices a ``dense_1M`` scan is subdivided to, about
 DENSE_VERTICES = 1_000_000
+
+
+@functools.cache
+def _template_spec():
+    from kimono_pipeline.synthetic.synth import template_spec  # noqa: PLC0415
+
+    return template_spec()
 
 
 def _shipped(scan_dir: Path):
@@ -294,7 +266,10 @@ def write_case(case: str, scan_dir, out_dir) -> Path:
     - ``sleeve_hole_30cm``: the faces within :data:`SLEEVE_HOLE_RADIUS` of
       :func:`sleeve_point` (placed by the true pose) removed;
     - ``dense_1M``: subdivided (midpoints, colours interpolated) to about
-      :data:`DENSE_VERTICES` vertices.
+      :data:`DENSE_VERTICES` vertices;
+    - ``profile_<name>``: the scan's garment (meta.yaml's body and seed) made again and
+      scanned with that scanner profile (:data:`kimono_pipeline.synthetic.profiles.PROFILES`),
+      with its truth.
 
     Returns
     -------
@@ -310,6 +285,15 @@ def write_case(case: str, scan_dir, out_dir) -> Path:
         raise ValueError(f"unknown case {case!r}; expected one of {CASES}")
     if case == "ply":
         return scan_dir
+    if case.startswith("profile_"):
+        from kimono_pipeline.synthetic.synth import run_synth  # noqa: PLC0415
+
+        meta = yaml.safe_load((scan_dir / "meta.yaml").read_text(encoding="utf-8"))
+        run_synth(
+            meta["body_cm"], seed=meta["scanner"]["seed"], out=out_dir, spec=_template_spec(),
+            scan_id=meta["id"], profile=case.removeprefix("profile_"),
+        )  # fmt: skip
+        return out_dir
     if case in ("no_colours", "turntable_and_box"):
         return write_variant(
             scan_dir, out_dir, colors=False, floor=case != "no_colours", stray=case != "no_colours"

@@ -14,6 +14,10 @@ from ..errors import GarmentError
 #: RGB in [0, 1] of the dress form's neck and hands, and of its stand.
 SKIN = (0.86, 0.76, 0.66)
 STAND = (0.18, 0.18, 0.2)
+#: RGB in [0, 1] of a turntable's top (a grey, not one of the dress form's colours)
+TURNTABLE_COLOR = (0.55, 0.55, 0.52)
+#: cm, template frame: a turntable the stand stands on (the stand's base lies on y = 0)
+TURNTABLE = {"radius": 45.0, "thickness": 3.0, "top": 0.0, "spacing": 0.8}
 #: cm: the neck stub's base (the centre of its lower cap) below the collar's top
 NECK_DROP = 1.0
 #: cm: length of the neck stub between its caps
@@ -141,3 +145,48 @@ def build_mannequin(
     base.apply_translation([0.0, 0.4, 0.0])
     parts.append((base, STAND))
     return parts
+
+
+def turntable(noise_cm: float = 0.05, seed: int = 0):
+    """A turntable's top and rim as a triangle mesh, cm, template frame (:data:`TURNTABLE`).
+
+    Parameters
+    ----------
+    noise_cm : float
+        Standard deviation of a noise added to every vertex, cm.
+    seed : int
+        Seeds the noise.
+
+    Returns
+    -------
+    V : (n, 3) float
+    F : (m, 3) int
+    """
+    from scipy.spatial import Delaunay  # noqa: PLC0415
+
+    r, h, top, sp = (TURNTABLE[k] for k in ("radius", "thickness", "top", "spacing"))
+    rings = int(np.ceil(r / sp))
+    pts = [np.zeros((1, 2))]
+    for i in range(1, rings + 1):
+        ri = r * i / rings
+        k = max(6, int(np.ceil(2 * np.pi * ri / sp)))
+        a = 2 * np.pi * (np.arange(k) + 0.5 * (i % 2)) / k
+        pts.append(np.c_[ri * np.cos(a), ri * np.sin(a)])
+    xz = np.concatenate(pts)
+    F_top = Delaunay(xz).simplices
+    V_top = np.c_[xz[:, 0], np.full(len(xz), top), xz[:, 1]]
+    # the rim: a band of the outer ring's points, down to the floor
+    k = len(pts[-1])
+    levels = max(2, int(np.ceil(h / sp)) + 1)
+    ring = pts[-1]
+    V_rim = np.concatenate(
+        [np.c_[ring[:, 0], np.full(k, top - h * j / (levels - 1)), ring[:, 1]] for j in range(levels)]
+    )
+    j = np.arange(levels - 1)[:, None] * k
+    i = np.arange(k)[None, :]
+    a, b = (j + i).ravel(), (j + (i + 1) % k).ravel()
+    F_rim = np.concatenate([np.c_[a, b, a + k], np.c_[b, b + k, a + k]]) + len(V_top)
+    V = np.concatenate([V_top, V_rim])
+    F = np.concatenate([F_top, F_rim])
+    V = V + np.random.default_rng(seed).normal(0.0, noise_cm, V.shape)
+    return V, F

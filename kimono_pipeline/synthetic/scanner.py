@@ -14,12 +14,13 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+import trimesh
 from scipy.spatial import cKDTree
 
 from ..mesh.topology import vertex_normals
 from ..tailoring.constants import MM_PER_CM
 from ..texture.prints import bolt_color
-from .mannequin import build_mannequin
+from .mannequin import TURNTABLE_COLOR, build_mannequin, turntable
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,19 @@ class ScannerSettings:
     pattern : str
         The bolt print that colours the garment
         (:data:`~kimono_pipeline.texture.prints.PATTERNS`).
+    rings : (int, int, int)
+        Views around the garment at its mid height, high above it looking down,
+        and low looking up (a handheld scan misses the low ring: no sleeve
+        undersides).
+    holes : int
+        Regions of the garment that return nothing (dark or shiny cloth, a
+        hand in the way): the returns within ``hole_radius`` of that many
+        random garment points are dropped.
+    hole_radius : float
+        cm.
+    turntable : bool
+        The dress form's stand stands on a turntable disc, scanned with it
+        (:func:`~kimono_pipeline.synthetic.mannequin.turntable`).
     """
 
     width_px: int = 480
@@ -78,18 +92,23 @@ class ScannerSettings:
     max_offset_mm: float = 600.0
     target_vertices: int = 62000
     pattern: str = "yagasuri"
+    rings: tuple = (8, 4, 4)
+    holes: int = 0
+    hole_radius: float = 10.0
+    turntable: bool = False
 
 
 def _views(center: np.ndarray, s: ScannerSettings):
+    around, high, low = s.rings
     eyes = []
-    for k in range(8):
-        a = 2 * np.pi * k / 8
+    for k in range(around):
+        a = 2 * np.pi * k / around
         eyes.append(center + [s.distance * np.sin(a), 0.0, s.distance * np.cos(a)])
-    for k in range(4):
-        a = 2 * np.pi * (k + 0.5) / 4
+    for k in range(high):
+        a = 2 * np.pi * (k + 0.5) / high
         eyes.append(center + [0.8 * s.distance * np.sin(a), 110.0, 0.8 * s.distance * np.cos(a)])
-    for k in range(4):
-        a = 2 * np.pi * k / 4 + np.pi / 4
+    for k in range(low):
+        a = 2 * np.pi * k / low + np.pi / 4
         eyes.append(np.array([0.85 * s.distance * np.sin(a), 15.0, 0.85 * s.distance * np.cos(a)]))
     return eyes
 
@@ -162,8 +181,12 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
     # one stream per use: the pose and the fragments do not depend on what the
     # rays hit, and each ray's noise not on the others' (a change to the
     # garment or the dress form changes the scan only where it shows)
-    rng_noise, rng_fragments, rng_pose = np.random.default_rng(seed).spawn(3)
+    rng_noise, rng_fragments, rng_pose, rng_holes = np.random.default_rng(seed).spawn(4)
     parts = build_mannequin(body, kimono.info, kimono.V)
+    if s.turntable:
+        Vt, Ft = turntable()
+        parts.append((trimesh.Trimesh(Vt, Ft, process=False), TURNTABLE_COLOR))
+    hole_centres = kimono.V[rng_holes.integers(len(kimono.V), size=s.holes)]
     Vs = [kimono.V.astype(np.float32)]
     Fs = [kimono.F.astype(np.uint32)]
     scene = o3d.t.geometry.RaycastingScene()
@@ -200,6 +223,10 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
         cosang = np.einsum("ij,ij->i", nrm, d)
         garment = gid == ids[0]
         keep = hit & (np.abs(cosang) > s.grazing_cos) & ~(garment & (cosang > 0))
+        if s.holes:
+            X = r[:, :3] + r[:, 3:] * np.where(hit, t, 0.0)[:, None]
+            near, _ = cKDTree(hole_centres).query(X, distance_upper_bound=s.hole_radius)
+            keep &= ~(garment & np.isfinite(near))
         P = r[keep, :3] + r[keep, 3:] * t[keep, None]
         noise = rng_noise.normal(0.0, s.noise_mm / MM_PER_CM, (len(keep), 1))
         P = P + d[keep] * noise[keep]

@@ -1,8 +1,8 @@
 """Synthetic raw scans: body -> tailoring -> worn kimono -> scan + ground truth.
 
 ``run_synth`` writes one scan directory; ``make_raw_scans`` regenerates the
-shipped ``raw_scans/`` (manifest, template, 13 scans) byte-identically.
-Units: scans in mm (meta.yaml says so), truth and template in cm.
+shipped ``raw_scans/`` (manifest, template, 15 scans) byte-identically.
+Units: scans in the profile's unit (meta.yaml says so), truth and template in cm.
 """
 
 from __future__ import annotations
@@ -18,11 +18,13 @@ from ..io import write_json, write_npy, write_npz, write_obj, write_ply, write_t
 from ..tailoring.bolt import PART_NAMES
 from ..tailoring.sizing import SCANNED, tailoring_dimensions
 from .garment import Kimono, build_kimono, make_spec
+from .profiles import PROFILES, write_scan_mesh
 from .scanner import ScannerSettings, scan
 
 log = logging.getLogger(__name__)
 
-#: The base body (JIS 9AR standard) and the twelve targets of the shipped library.
+#: The base body (JIS 9AR standard) and the fourteen targets of the shipped library
+#: (``profile``: the scanner's, :data:`~.profiles.PROFILES`; default ``virtual``).
 BASE = {"id": "base_9AR", "height": 158.0, "bust": 83.0, "waist": 64.0, "hip": 91.0, "yuki": 65.0}
 TARGETS = [
     {"id": "petite_7AP", "height": 148.0, "bust": 80.0, "waist": 61.0, "hip": 87.0, "yuki": 61.0},
@@ -42,7 +44,13 @@ TARGETS = [
     # truth, mean: benchmarks/figures/fit_truth_library.json)
     {"id": "S_long_arm", "height": 153.0, "bust": 80.0, "waist": 61.0, "hip": 89.0, "yuki": 66.0},
     {"id": "L_short_arm", "height": 160.0, "bust": 86.0, "waist": 67.0, "hip": 93.0, "yuki": 63.0},
-]
+    # two sizes as other kinds of scanners deliver them (profiles.PROFILES): OBJ + JPEG
+    # atlas in metres, Z up, on a turntable; a dense PLY without colours, with holes
+    {"id": "mid_tall", "height": 163.0, "bust": 84.0, "waist": 65.0, "hip": 92.0, "yuki": 67.0,
+     "profile": "photogrammetry"},
+    {"id": "short_round", "height": 150.0, "bust": 86.0, "waist": 70.0, "hip": 94.0, "yuki": 62.0,
+     "profile": "structured_light"},
+]  # fmt: skip
 #: The body measurements a scan's meta.yaml and the manifest give.
 BODY_KEYS = SCANNED
 #: Target edge length of the template, cm (12 732 vertices).
@@ -163,15 +171,17 @@ def run_synth(
     spec: dict | None = None,
     settings: ScannerSettings | None = None,
     scan_id: str | None = None,
+    profile: str = "virtual",
 ) -> dict:
     """Generate, scan and write one scan directory.
 
-    Writes ``scan.ply`` (mm, scan frame, vertex colours), ``meta.yaml``
-    (``units: mm``, ``body_cm``, the scanner) and ``truth/``:
+    Writes the mesh as ``profile``'s scanner writes it (``virtual``: ``scan.ply``, mm,
+    scan frame, vertex colours; :data:`~.profiles.PROFILES`), ``meta.yaml``
+    (``units``, ``file`` unless ``scan.ply``, ``body_cm``, the scanner) and ``truth/``:
     ``kimono_surface.ply`` (cm, template frame and topology),
     ``correspondence.npy`` ((n, 3) float32 cm: the true position of each
     template vertex), ``uv_corners.npy`` ((m, 3, 2) float32, bolt cm),
-    ``dimensions.json`` (cm) and ``pose.json`` (template cm -> scan mm).
+    ``dimensions.json`` (cm) and ``pose.json`` (template cm -> the file's frame and unit).
 
     Parameters
     ----------
@@ -184,13 +194,16 @@ def run_synth(
     spec : dict, optional
         Grid spec with ``_weld``; default: :func:`template_spec`.
     settings : ScannerSettings, optional
+        Default: the profile's.
     scan_id : str, optional
         The id in meta.yaml; default: the directory's name.
+    profile : str
+        A key of :data:`~.profiles.PROFILES`.
 
     Returns
     -------
     dict
-        ``id``, ``vertices`` and ``faces`` of the scan, ``bytes`` of scan.ply.
+        ``id``, ``vertices`` and ``faces`` of the scan, ``bytes`` of its mesh file.
 
     Raises
     ------
@@ -200,22 +213,28 @@ def run_synth(
     out = Path(out)
     spec = spec or template_spec()
     k = kimono_for(body, spec)
-    s = settings or ScannerSettings()
+    prof = PROFILES[profile]
+    s = settings or prof.settings()
     r = scan(k, body, seed=seed, settings=s)
-    write_ply(
-        out / "scan.ply", r["V"], r["F"], r["colors"], comment="kimono_pipeline virtual scan; units: mm"
-    )
+    name, A = write_scan_mesh(out, r["V"], r["F"], r["colors"], prof)
+    if profile != "virtual":
+        M = A @ np.array(r["pose"]["matrix"])
+        r["pose"] = {"from": "template frame, cm", "to": f"scan frame, {prof.unit}", "matrix": M.tolist()}
+    scanner = {
+        "kind": "virtual (kimono_pipeline.scanner)",  # as the shipped meta.yaml files say
+        "views": int(sum(s.rings)),
+        "noise_mm": s.noise_mm,
+        "poisson_depth": s.poisson_depth,
+        "seed": int(seed),
+    }
+    if profile != "virtual":
+        scanner["kind"] = f"virtual (kimono_pipeline.scanner), profile {profile}"
     meta = {
         "id": scan_id or out.name,
-        "units": "mm",
+        "units": prof.unit,
+        **({"file": name} if name != "scan.ply" else {}),
         "body_cm": {key: float(body[key]) for key in BODY_KEYS if body.get(key) is not None},
-        "scanner": {
-            "kind": "virtual (kimono_pipeline.scanner)",  # as the shipped meta.yaml files say
-            "views": 16,
-            "noise_mm": s.noise_mm,
-            "poisson_depth": s.poisson_depth,
-            "seed": int(seed),
-        },
+        "scanner": scanner,
         "generator_version": __version__,
     }
     write_text(out / "meta.yaml", _yaml(meta))
@@ -240,7 +259,7 @@ def run_synth(
         "id": meta["id"],
         "vertices": r["stats"]["vertices"],
         "faces": r["stats"]["faces"],
-        "bytes": (out / "scan.ply").stat().st_size,
+        "bytes": (out / name).stat().st_size,
     }
 
 
@@ -260,7 +279,7 @@ def _yaml(obj, indent=0) -> str:
 
 
 def make_raw_scans(out) -> list[dict]:
-    """Regenerate ``raw_scans/``: template, manifest and the 13 scans (deterministic).
+    """Regenerate ``raw_scans/``: template, manifest and the 15 scans (deterministic).
 
     Parameters
     ----------
@@ -287,13 +306,13 @@ def make_raw_scans(out) -> list[dict]:
         role = "base" if i == 0 else "target"
         seed = 1000 + i
         log.info("make-raw-scans: scan %d/%d %s", i + 1, len(bodies), body["id"])
-        rep = run_synth(body, seed=seed, out=out / body["id"], spec=spec, scan_id=body["id"])
+        profile = body.get("profile", "virtual")
+        rep = run_synth(body, seed=seed, out=out / body["id"], spec=spec, scan_id=body["id"], profile=profile)
         report.append(rep)
-        rows.append(
-            [body["id"], role]
-            + [f"{body[k]:g}" for k in BODY_KEYS]
-            + [f"synthetic:kimono_pipeline {__version__} seed={seed}"]
-        )
+        source = f"synthetic:kimono_pipeline {__version__} seed={seed}"
+        if profile != "virtual":
+            source += f" profile={profile}"
+        rows.append([body["id"], role] + [f"{body[k]:g}" for k in BODY_KEYS] + [source])
     header = ["id", "role", *BODY_KEYS, "source"]
     write_text(out / "manifest.tsv", "\n".join("\t".join(r) for r in [header, *rows]) + "\n")
     return report
