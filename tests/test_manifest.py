@@ -23,7 +23,7 @@ def _with_cell(line_no, col, value):
 
 def test_shipped_manifest_and_config_validate():
     rows = load_manifest(ROOT / "raw_scans" / "manifest.tsv")
-    assert len(rows) == 13
+    assert len(rows) == 15
     assert [r["role"] for r in rows].count("base") == 1
     assert load_config(ROOT / "config.yaml")["base_scan"] == rows[0]["id"]
 

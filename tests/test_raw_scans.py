@@ -7,7 +7,8 @@ import pytest
 import trimesh
 import yaml
 
-from kimono_pipeline.config import load_manifest
+from kimono_pipeline.config import load_manifest, scan_mesh_path
+from kimono_pipeline.io import load_mesh
 from tests.conftest import RAW
 
 ROWS = load_manifest(RAW / "manifest.tsv")
@@ -17,7 +18,7 @@ IDS = [r["id"] for r in ROWS]
 def test_targets_vary_each_measurement_in_both_directions_and_not_all_together():
     base = next(r for r in ROWS if r["role"] == "base")
     targets = [r for r in ROWS if r["role"] == "target"]
-    assert len(targets) == 12
+    assert len(targets) == 14
     for key, lo, hi in (("height", 148, 168), ("hip", 86, 99), ("bust", 78, 92)):
         vals = [t[key] for t in targets]
         assert min(vals) <= lo and max(vals) >= hi, key
@@ -42,16 +43,31 @@ def test_arm_length_varies_apart_from_height_whichever_target_is_left_out():
         assert np.abs(resid).max() >= 1.5, out["id"]
 
 
+#: per scanner profile: the mesh file, its unit, its up axis, vertices (least, most), largest file
+PROFILE_FILES = {
+    "virtual": ("scan.ply", "mm", 1, (50_000, 150_000), 3_000_000),
+    "photogrammetry": ("scan.obj", "m", 2, (25_000, 40_000), 4_500_000),
+    "structured_light": ("scan.ply", "mm", 1, (80_000, 120_000), 4_500_000),
+}
+
+
 @pytest.mark.parametrize("scan_id", IDS)
-def test_scan_is_small_in_mm_and_has_its_truth(scan_id):
+def test_scan_is_small_in_its_profiles_format_and_has_its_truth(scan_id):
     d = RAW / scan_id
-    assert (d / "scan.ply").stat().st_size <= 3_000_000
     meta = yaml.safe_load((d / "meta.yaml").read_text())
-    assert meta["units"] == "mm"
-    m = trimesh.load(d / "scan.ply", process=False)
-    assert 50_000 <= len(m.vertices) <= 150_000
-    ext = m.bounds[1] - m.bounds[0]
-    assert 1_200 < ext.max() < 2_000  # a 1.3-1.7 m garment in millimetres
+    row = next(r for r in ROWS if r["id"] == scan_id)
+    profile = row["source"].split("profile=")[1] if "profile=" in row["source"] else "virtual"
+    name, unit, up_axis, (lo, hi), size = PROFILE_FILES[profile]
+    assert scan_mesh_path(d, meta).name == name and meta["units"] == unit
+    assert (d / name).stat().st_size <= size
+    V, _, C = load_mesh(d / name)
+    assert lo <= len(V) <= hi
+    assert (C is None) == (profile == "structured_light")
+    ext = (V.max(axis=0) - V.min(axis=0)) * {"mm": 1.0, "m": 1000.0}[unit]
+    assert 1_200 < ext.max() < 2_000  # a 1.3-1.7 m garment, in millimetres
+    M = np.array(json.loads((d / "truth" / "pose.json").read_text())["matrix"])
+    up = M[:3, 1] / np.linalg.norm(M[:3, 1])  # the template's +Y in the file's frame
+    assert up[up_axis] > np.cos(np.radians(5.01))  # upright along the file's up axis
     corr = np.load(d / "truth" / "correspondence.npy")
     with np.load(RAW / "template" / "template.npz") as t:
         assert corr.shape == t["V"].shape

@@ -129,7 +129,7 @@ def test_to_template_rows_puts_petite_s_sleeve_rows_where_the_template_s_are():
 
 
 def test_the_shipped_bodies_whose_key_rows_are_not_the_template_s():
-    """Of the 13 shipped scans' bodies, with config.yaml's sizing: under 150 cm (袖付,
+    """Of the 15 shipped scans' bodies, with config.yaml's sizing: under 150 cm (袖付,
     衽下がり) or with a bust of 90 (繰越), the three whose garments the library moves to
     the template's rows (the workflow's test sees petite_7AP's moved, on its three)."""
     import yaml
@@ -145,5 +145,5 @@ def test_the_shipped_bodies_whose_key_rows_are_not_the_template_s():
         shift = dims_row_shift(rows, body_dimensions(r, **sizing), to_template=True)
         if shift is not None:
             moved[r["id"]] = np.abs(shift).max()
-    assert len(manifest) == 13 and sorted(moved) == ["LL_15AR", "petite_7AP", "short_wide"]
+    assert len(manifest) == 15 and sorted(moved) == ["LL_15AR", "petite_7AP", "short_wide"]
     assert all(v > 0.1 for v in moved.values()), moved
