@@ -63,7 +63,10 @@ def stray_box(noise_cm: float = 0.05, seed: int = 1):
     return V + np.random.default_rng(seed).normal(0.0, noise_cm, V.shape), np.concatenate(Fs)
 
 
-def write_variant(scan_dir, out_dir, *, colors: bool = False, floor: bool = True, stray: bool = True) -> Path:
+def write_variant(
+    scan_dir, out_dir, *, colors: bool = False, floor: bool = True, stray: bool = True,
+    dress_form: bool = False,
+) -> Path:  # fmt: skip
     """Write a shipped scan without colours and with a turntable and a stray box.
 
     Parameters
@@ -76,6 +79,9 @@ def write_variant(scan_dir, out_dir, *, colors: bool = False, floor: bool = True
         Keep the vertex colours (the additions then get a neutral grey).
     floor, stray : bool
         Add the turntable (:data:`TURNTABLE`) and the stray box (:data:`STRAY`).
+    dress_form : bool
+        Keep meta.yaml's ``dress_form`` (and copy the form scan); False: the set-up
+        without a form scan, so the shape steps alone remove the form.
 
     Returns
     -------
@@ -101,11 +107,24 @@ def write_variant(scan_dir, out_dir, *, colors: bool = False, floor: bool = True
     if colors and C is not None:
         Co = np.concatenate([C, np.full((len(Vo) - len(V), 3), 128, np.uint8)])
     write_ply(out_dir / "scan.ply", Vo, Fo, Co, comment="test variant of a virtual scan; units: mm")
-    shutil.copy(scan_dir / "meta.yaml", out_dir / "meta.yaml")
+    meta = yaml.safe_load((scan_dir / "meta.yaml").read_text(encoding="utf-8"))
+    if not dress_form:
+        meta.pop("dress_form", None)
+    _copy_form(scan_dir, out_dir, meta)
+    (out_dir / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False), encoding="utf-8")
     if (out_dir / "truth").exists():
         shutil.rmtree(out_dir / "truth")
     shutil.copytree(scan_dir / "truth", out_dir / "truth")
     return out_dir
+
+
+def _copy_form(scan_dir: Path, out_dir: Path, meta: dict) -> None:
+    """The set-up's dress-form scan that meta.yaml's ``dress_form`` names, copied beside."""
+    if meta.get("dress_form"):
+        dst = out_dir / meta["dress_form"]
+        if dst.exists():
+            shutil.rmtree(dst)
+        shutil.copytree(scan_dir / meta["dress_form"], dst)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -153,7 +172,9 @@ def _shipped(scan_dir: Path):
 
 
 def _finish(scan_dir: Path, out_dir: Path, meta: dict, pose: dict, A=None, unit: str = "mm") -> Path:
-    """meta.yaml and truth/ of a variant whose file coordinates are ``A`` (4 x 4) of the shipped ones."""
+    """meta.yaml and truth/ of a variant whose file coordinates are ``A`` (4 x 4) of the shipped ones
+    (and the set-up's dress-form scan, which keeps its own frame)."""
+    _copy_form(scan_dir, out_dir, meta)
     (out_dir / "meta.yaml").write_text(yaml.safe_dump(meta, sort_keys=False), encoding="utf-8")
     if (out_dir / "truth").exists():
         shutil.rmtree(out_dir / "truth")

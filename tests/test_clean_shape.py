@@ -52,3 +52,40 @@ def test_without_colours_the_registration_height_stays(tmp_path):
         heights.append(10.0 * np.mean((true @ C[:3, :3].T + C[:3, 3])[:, 1] - true[:, 1]))
     # measured: +2.0 mm with colours, +2.1 mm without (before the shape steps: +14.1)
     assert abs(heights[1] - heights[0]) < 0.5
+
+
+def test_a_scan_of_the_bare_dress_form_removes_the_form_without_colours(tmp_path):
+    """base_9AR without colours, with its set-up's form scan (dress_form/): what lies on the
+    registered form goes, before the shape steps, and nothing of the garment."""
+    d = write_variant(
+        RAW / "base_9AR", tmp_path / "v", colors=False, floor=False, stray=False, dress_form=True
+    )
+    fig = clean(d, tmp_path / "c.ply", tmp_path / "c.json")
+    form = fig["dress_form"]
+    # measured: 3 807 vertices (of the 3 880 the scanner coloured as the form), fitness 0.48,
+    # 0.17 cm RMS
+    assert fig["form_vertices_removed"] >= 3700 and form["fitness"] > 0.45 and form["rmse_cm"] < 0.2
+    assert fig["neck_vertices_removed"] + fig["hands_vertices_removed"] < 100  # the form took them
+    m = trimesh.load(tmp_path / "c.ply", process=False)
+    truth = trimesh.load(d / "truth" / "kimono_surface.ply", process=False)
+    assert (_distances(_to_template(d, m.vertices), truth.vertices, truth.faces) > 1.0).mean() < 0.002
+    samples, _ = trimesh.sample.sample_surface(truth, 20_000, seed=0)
+    assert (_distances(samples, _to_template(d, m.vertices), m.faces) < 1.0).mean() > 0.985
+
+
+def test_the_form_scan_of_another_set_up_is_refused(tmp_path):
+    """petite_7AP's kimono with base_9AR's form (the hands stand elsewhere): refused, naming
+    the form's directory and the figures (measured 0.39 of its points, 0.28 cm RMS)."""
+    import shutil
+
+    import yaml
+
+    from kimono_pipeline.errors import ManifestError
+
+    d = write_variant(RAW / "petite_7AP", tmp_path / "v", colors=False, floor=False, stray=False)
+    shutil.copytree(RAW / "base_9AR" / "dress_form", d / "dress_form")
+    meta = yaml.safe_load((d / "meta.yaml").read_text())
+    (d / "meta.yaml").write_text(yaml.safe_dump({**meta, "dress_form": "dress_form"}))
+    with pytest.raises(ManifestError, match=r"v/dress_form: the dress form's scan does not register onto"):
+        clean(d, tmp_path / "c.ply", tmp_path / "c.json")
+    assert not (tmp_path / "c.ply").exists()

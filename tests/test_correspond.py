@@ -330,6 +330,7 @@ def test_same_scan_in_metres_and_turned_gives_the_same_mesh(tmp_path, base_9AR_p
     d = tmp_path / "copy"
     d.mkdir()
     write_text(d / "meta.yaml", (RAW / "base_9AR" / "meta.yaml").read_text().replace('units: "mm"\n', ""))
+    shutil.copytree(RAW / "base_9AR" / "dress_form", d / "dress_form")  # the set-up's form, in its own mm
     m = trimesh.load(RAW / "base_9AR" / "scan.ply", process=False)
     V, F, C = np.asarray(m.vertices, float), np.asarray(m.faces), np.asarray(m.visual.vertex_colors)[:, :3]
     a = np.radians(137.0)
@@ -439,6 +440,7 @@ def test_holes_and_remeshing_give_the_same_mesh(tmp_path, change, base_9AR_proce
     d = tmp_path / "copy"
     d.mkdir()
     shutil.copy(RAW / "base_9AR" / "meta.yaml", d / "meta.yaml")
+    shutil.copytree(RAW / "base_9AR" / "dress_form", d / "dress_form")
     m = trimesh.load(RAW / "base_9AR" / "scan.ply", process=False)
     V, F, C = np.asarray(m.vertices, float), np.asarray(m.faces), np.asarray(m.visual.vertex_colors)[:, :3]
     write_ply(d / "scan.ply", *change(V, F, C, np.random.default_rng(7)))

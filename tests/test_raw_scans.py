@@ -167,7 +167,15 @@ def test_shipped_files_are_what_the_generator_makes(tmp_path):
     import open3d as o3d
 
     from kimono_pipeline.synthetic.garment import build_kimono, make_spec
-    from kimono_pipeline.synthetic.synth import BASE, TEMPLATE_EDGE, base_dims, run_synth, write_template
+    from kimono_pipeline.synthetic.synth import (
+        BASE,
+        FORM_SEED,
+        TEMPLATE_EDGE,
+        base_dims,
+        run_form_scan,
+        run_synth,
+        write_template,
+    )
 
     d = base_dims()
     k = build_kimono(d, spec=make_spec(d, edge=TEMPLATE_EDGE))
@@ -185,10 +193,18 @@ def test_shipped_files_are_what_the_generator_makes(tmp_path):
         assert a.files == b.files
         for f in b.files:
             _same_floats(a[f], b[f], f"template.npz:{f}")
-    run_synth(BASE, seed=1000, out=tmp_path / BASE["id"], spec=k.spec, scan_id=BASE["id"])
+    run_synth(
+        BASE, seed=1000, out=tmp_path / BASE["id"], spec=k.spec, scan_id=BASE["id"], dress_form="dress_form"
+    )
     new, old = tmp_path / BASE["id"], RAW / BASE["id"]
     for rel in ("meta.yaml", "truth/uv_corners.npy", "truth/pose.json", "truth/dimensions.json"):
         assert (new / rel).read_bytes() == (old / rel).read_bytes(), rel
+    # the base set-up's bare form: the same meta.yaml and pose, about the same vertices
+    run_form_scan(BASE, seed=FORM_SEED, out=new / "dress_form", spec=k.spec, of=BASE["id"])
+    for rel in ("meta.yaml", "truth/pose.json"):
+        assert (new / "dress_form" / rel).read_bytes() == (old / "dress_form" / rel).read_bytes(), rel
+    a, b = (trimesh.load(x / "dress_form" / "scan.ply", process=False) for x in (new, old))
+    assert abs(len(a.vertices) - len(b.vertices)) <= 1e-3 * len(b.vertices)
     _same_floats(np.load(new / "truth/correspondence.npy"), np.load(old / "truth/correspondence.npy"), "corr")
     a, b = (trimesh.load(x / "truth/kimono_surface.ply", process=False) for x in (new, old))
     assert np.array_equal(a.faces, b.faces)

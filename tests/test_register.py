@@ -1,7 +1,6 @@
 """register_scan against the scanner's true pose (truth/pose.json)."""
 
 import json
-import shutil
 
 import numpy as np
 import pytest
@@ -36,11 +35,13 @@ def test_registration_undoes_the_scanner_pose(tmp_path, scan_id, request):
         fig = run(RAW / scan_id, TEMPLATE, tmp_path / "r.ply", tmp_path / "r.json", ply=tmp_path / "c.ply")
         registered = tmp_path / "r.ply"
     rot, d = _errors(scan_id, fig)
-    # measured 0.00-0.13 deg and 0.10-0.34 cm mean on the shipped scans
+    # measured 0.00-0.13 deg and 0.02-0.20 cm mean (base_9AR 0.09, petite_7AP 0.20, tall_9AT
+    # 0.02) with the placement by the hem line and the back's symmetry
     assert rot < 0.5
-    assert d.mean() < 0.5 and d.max() < 1.0
+    assert d.mean() < 0.3 and d.max() < 0.5
     assert fig["unit"] == "mm" and fig["scale"] == 0.1
-    assert fig["fitness"] > 0.8
+    # on the final pose, not ICP's: tall_9AT, 10 cm longer than the base, 0.80 (ICP's 0.93)
+    assert fig["fitness"] > 0.75
     m = trimesh.load(registered, process=False)
     assert 120 < m.bounds[1, 1] - m.bounds[0, 1] < 180  # cm, upright
 
@@ -48,7 +49,9 @@ def test_registration_undoes_the_scanner_pose(tmp_path, scan_id, request):
 def _copy_scan(tmp_path, scan_id="base_9AR"):
     d = tmp_path / scan_id
     d.mkdir()
-    shutil.copy(RAW / scan_id / "meta.yaml", d / "meta.yaml")
+    meta = (RAW / scan_id / "meta.yaml").read_text()
+    # without the set-up's form scan (not copied): these tests replace the scan's mesh
+    (d / "meta.yaml").write_text("".join(x for x in meta.splitlines(True) if not x.startswith("dress_form:")))
     m = trimesh.load(RAW / scan_id / "scan.ply", process=False)
     return d, np.asarray(m.vertices, float), np.asarray(m.faces), np.asarray(m.visual.vertex_colors)[:, :3]
 

@@ -24,7 +24,8 @@ def test_every_shipped_meta_yaml_passes_its_schema():
     rows = load_manifest(RAW / "manifest.tsv")
     for r in rows:
         meta = load_meta(RAW / r["id"])
-        assert meta["units"] == "mm" and meta["body_cm"]["height"] == r["height"]
+        assert meta["units"] == ("m" if r["id"] == "mid_tall" else "mm")  # photogrammetry: metres
+        assert meta["body_cm"]["height"] == r["height"]
 
 
 def _scan_dir(tmp_path, meta_update=None, drop=()):
@@ -32,6 +33,7 @@ def _scan_dir(tmp_path, meta_update=None, drop=()):
     d.mkdir()
     shutil.copy(BASE / "scan.ply", d / "scan.ply")
     meta = yaml.safe_load((BASE / "meta.yaml").read_text())
+    meta.pop("dress_form")  # the form scan is not copied
     meta.update(meta_update or {})
     for k in drop:
         meta.pop(k)
@@ -179,13 +181,19 @@ def test_bad_mesh_files_are_refused_naming_them(tmp_path):
         load_scan(d)
 
 
-def test_a_dress_form_scan_not_yet_used_is_said_in_clean_json(tmp_path):
+def test_a_dress_form_that_is_not_a_scan_directory_is_refused_naming_the_field(tmp_path):
     from kimono_pipeline.scan.clean import run as clean_run
 
     d = _scan_dir(tmp_path, {"dress_form": "../form"})
-    fig = clean_run(d, tmp_path / "c.ply", tmp_path / "c.json")
-    assert fig["dress_form"] == {
-        "given": "../form",
-        "used": False,
-        "why": "a scan of the bare dress form is not used yet; the form is removed by shape and colour",
-    }
+    with pytest.raises(ManifestError, match=r"meta.yaml: field 'dress_form': .*form is not a scan directory"):
+        clean_run(d, tmp_path / "c.ply", tmp_path / "c.json")
+    assert not (tmp_path / "c.json").exists()
+
+
+def test_an_obj_s_material_and_texture_are_its_companions():
+    """The workflow's scan jobs take them as inputs: a changed texture reruns them."""
+    from kimono_pipeline.config import mesh_companions
+
+    d = RAW / "mid_tall"
+    assert mesh_companions(d / "scan.obj") == [d / "scan.mtl", d / "scan_atlas.jpg"]
+    assert mesh_companions(BASE / "scan.ply") == []

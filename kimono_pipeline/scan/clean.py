@@ -14,11 +14,14 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
+from ..errors import ManifestError
 from ..io import write_json, write_ply
 from ..mesh.topology import vertex_components
+from .dress_form import FormSettings, form_mask
 from .files import load_scan
 from .form import shape_steps
 
@@ -91,6 +94,13 @@ class CleanSettings:
         line); where the outermost point sticks out more than ``hand_bump`` (the
         hands: 10-12 cm; the edge's own wiggles at most 1.3 cm), and the bins
         beside, all beyond the line by ``hand_margin`` goes.
+    form_distance, form_min_fitness, form_max_rmse : float
+        With a scan of the bare dress form (meta.yaml's ``dress_form:``), the
+        vertices within ``form_distance`` of it once registered go, before the shape
+        steps; :class:`~kimono_pipeline.scan.dress_form.FormSettings`'s
+        ``distance``, ``min_fitness`` and ``max_rmse`` (on base_9AR without colours,
+        0.5 cm removes 3 806 of its 3 880 form-coloured vertices and none of the
+        garment's; 0.8 cm 46 of the garment's).
     """
 
     mannequin_colors: list = field(default_factory=lambda: [[0.86, 0.76, 0.66], [0.18, 0.18, 0.2]])
@@ -118,6 +128,9 @@ class CleanSettings:
     hand_fit_tol: float = 1.5
     hand_bump: float = 2.5
     hand_margin: float = 0.5
+    form_distance: float = 0.5
+    form_min_fitness: float = 0.42
+    form_max_rmse: float = 0.25
 
 
 def clean(
@@ -128,6 +141,7 @@ def clean(
     settings: CleanSettings | None = None,
     unit: str | None = None,
     up: str | None = None,
+    form: dict | None = None,
 ):
     """Cleaned ``(V, F, colors)`` and a dict of what was removed.
 
@@ -144,6 +158,9 @@ def clean(
     unit, up : str, optional
         meta.yaml's ``units`` and ``up``; without them the unit is told from the
         size and the up axis from the shape.
+    form : dict, optional
+        A scan of the set-up's bare dress form: ``V`` (k, 3), ``unit``, ``up`` (its
+        meta.yaml's, or None) and ``where`` (its directory, for errors).
 
     Returns
     -------
@@ -153,7 +170,8 @@ def clean(
     colors : (n', 3) uint8 or None
     fig : dict
         Counts (int): ``vertices_in``, ``faces_in``,
-        ``mannequin_vertices_removed`` (by colour), ``far_vertices_removed``,
+        ``mannequin_vertices_removed`` (by colour), ``form_vertices_removed`` (on the
+        form scan; with ``form``, ``dress_form``: its registration), ``far_vertices_removed``,
         ``floor_vertices_removed``, ``stand_vertices_removed``,
         ``neck_vertices_removed``, ``hands_vertices_removed`` (by shape),
         ``components_in``,
@@ -168,11 +186,22 @@ def clean(
     s = settings or CleanSettings()
     fig = {"vertices_in": int(len(V)), "faces_in": int(len(F))}
     keep = np.ones(len(V), bool)
+    if form is not None:  # first: the form's parts are what it registers on
+        fs = FormSettings(distance=s.form_distance, min_fitness=s.form_min_fitness, max_rmse=s.form_max_rmse)
+        gone, finfo = form_mask(
+            np.asarray(V, float), unit, up, form["V"], form["unit"], form["up"],
+            settings=fs, where=form["where"],
+        )  # fmt: skip
+        keep &= ~gone
+        fig["form_vertices_removed"] = int(gone.sum())
+        fig["dress_form"] = {"scan": form["where"], **finfo}
     if colors is not None:
         c = np.asarray(colors, float) / 255.0
         d = np.min([np.linalg.norm(c - np.asarray(m, float), axis=1) for m in s.mannequin_colors], axis=0)
-        keep = d > s.color_tolerance
-    fig["mannequin_vertices_removed"] = int((~keep).sum())
+        fig["mannequin_vertices_removed"] = int((keep & (d <= s.color_tolerance)).sum())
+        keep &= d > s.color_tolerance
+    else:
+        fig["mannequin_vertices_removed"] = 0
     masks, info = shape_steps(np.asarray(V, float), np.asarray(F), keep, unit, up, s)
     for step, m in masks.items():
         fig[f"{step}_vertices_removed"] = int(m.sum())
@@ -263,15 +292,20 @@ def run(scan_dir, out_ply, out_json, **settings) -> dict:
     """
 
     V, F, colors, meta = load_scan(scan_dir)
+    form = None
+    if meta.get("dress_form"):
+        form_dir = Path(scan_dir) / meta["dress_form"]
+        if not (form_dir / "meta.yaml").is_file():
+            raise ManifestError(
+                f"{Path(scan_dir) / 'meta.yaml'}: field 'dress_form': {form_dir} is not a scan directory "
+                "(expected its meta.yaml and mesh)"
+            )
+        Vf, _, _, mf = load_scan(form_dir)
+        form = {"V": Vf, "unit": mf.get("units"), "up": mf.get("up"), "where": str(form_dir)}
     Vo, Fo, Co, fig = clean(
-        V, F, colors, settings=CleanSettings(**settings), unit=meta.get("units"), up=meta.get("up")
+        V, F, colors, settings=CleanSettings(**settings), unit=meta.get("units"), up=meta.get("up"), form=form
     )
     fig["unit"] = meta.get("units", "unknown")
-    if meta.get("dress_form"):
-        # a form scan is not used yet: say so where the user looks, never drop it silently
-        why = "a scan of the bare dress form is not used yet; the form is removed by shape and colour"
-        fig["dress_form"] = {"given": meta["dress_form"], "used": False, "why": why}
-        log.warning("%s: dress_form %s: %s", scan_dir, meta["dress_form"], why)
     write_ply(out_ply, Vo, Fo, Co, comment=f"cleaned scan; units: {fig['unit']}")
     write_json(out_json, fig)
     return fig

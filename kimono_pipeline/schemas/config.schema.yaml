@@ -43,6 +43,9 @@ properties:
       hand_fit_tol: {type: number, exclusiveMinimum: 0}
       hand_bump: {type: number, minimum: 0}
       hand_margin: {type: number}
+      form_distance: {type: number, exclusiveMinimum: 0}
+      form_min_fitness: {type: number, minimum: 0, maximum: 1}
+      form_max_rmse: {type: number, exclusiveMinimum: 0}
     additionalProperties: false
   register:
     type: object
@@ -52,6 +55,8 @@ properties:
       max_corr: {type: number, exclusiveMinimum: 0}
       fine_corr: {type: number, exclusiveMinimum: 0}
       tukey_k: {type: number, exclusiveMinimum: 0}
+      hem_band: {type: number, exclusiveMinimum: 0}
+      mirror_radius: {type: number, exclusiveMinimum: 0}
       min_fitness: {type: number, minimum: 0, maximum: 1}
       max_rmse: {type: number, exclusiveMinimum: 0}
       max_tilt_deg: {type: number, exclusiveMinimum: 0, maximum: 180}

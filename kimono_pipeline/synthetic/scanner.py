@@ -147,8 +147,8 @@ def _sample_colors(V: np.ndarray, F: np.ndarray, samples, k: int = 8) -> np.ndar
     return Cp[j[np.arange(len(V)), first]]
 
 
-def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = None):
-    """Simulate a scan of a generated kimono on its dress form.
+def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = None, garment: bool = True):
+    """Simulate a scan of a generated kimono on its dress form (or of the bare form).
 
     Parameters
     ----------
@@ -160,6 +160,9 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
         Seeds the depth noise, the fragments and the pose, each its own stream.
     settings : ScannerSettings, optional
         Default: ``ScannerSettings()``.
+    garment : bool
+        False: the dress form alone, as the kimono's set-up places it (its neck,
+        hands and stand; the kimono neither seen nor in the way).
 
     Returns
     -------
@@ -178,6 +181,7 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
     import open3d as o3d  # noqa: PLC0415 (heavy)
 
     s = settings or ScannerSettings()
+    with_garment = bool(garment)  # the name is the rays' garment mask below
     # one stream per use: the pose and the fragments do not depend on what the
     # rays hit, and each ray's noise not on the others' (a change to the
     # garment or the dress form changes the scan only where it shows)
@@ -190,7 +194,7 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
     Vs = [kimono.V.astype(np.float32)]
     Fs = [kimono.F.astype(np.uint32)]
     scene = o3d.t.geometry.RaycastingScene()
-    ids = [scene.add_triangles(o3d.core.Tensor(Vs[0]), o3d.core.Tensor(Fs[0]))]
+    ids = [scene.add_triangles(o3d.core.Tensor(Vs[0]), o3d.core.Tensor(Fs[0])) if with_garment else -1]
     for mesh, _ in parts:
         ids.append(
             scene.add_triangles(
@@ -274,7 +278,7 @@ def scan(kimono, body: dict, *, seed: int, settings: ScannerSettings | None = No
     # floating fragments: small noisy patches near the garment (dust, stray returns)
     fr_V, fr_F, fr_C = [], [], []
     base = len(V)
-    for _ in range(s.fragments):
+    for _ in range(s.fragments if with_garment else 0):
         c0 = kimono.V[rng_fragments.integers(len(kimono.V))] + rng_fragments.normal(0, 1, 3) * [15, 10, 15]
         g = np.stack(np.meshgrid(np.arange(4), np.arange(4), indexing="ij"), -1).reshape(-1, 2)
         e1, e2 = np.linalg.qr(rng_fragments.normal(size=(3, 2)))[0].T

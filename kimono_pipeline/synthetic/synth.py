@@ -53,6 +53,8 @@ TARGETS = [
 ]  # fmt: skip
 #: The body measurements a scan's meta.yaml and the manifest give.
 BODY_KEYS = SCANNED
+#: The seed of the base set-up's bare dress-form scan (its own pose and noise).
+FORM_SEED = 2000
 #: Target edge length of the template, cm (12 732 vertices).
 TEMPLATE_EDGE = 1.3
 
@@ -172,6 +174,7 @@ def run_synth(
     settings: ScannerSettings | None = None,
     scan_id: str | None = None,
     profile: str = "virtual",
+    dress_form: str | None = None,
 ) -> dict:
     """Generate, scan and write one scan directory.
 
@@ -199,6 +202,9 @@ def run_synth(
         The id in meta.yaml; default: the directory's name.
     profile : str
         A key of :data:`~.profiles.PROFILES`.
+    dress_form : str, optional
+        meta.yaml's ``dress_form``: the directory (relative to ``out``) where
+        :func:`run_form_scan` writes the set-up's bare form.
 
     Returns
     -------
@@ -233,6 +239,7 @@ def run_synth(
         "id": scan_id or out.name,
         "units": prof.unit,
         **({"file": name} if name != "scan.ply" else {}),
+        **({"dress_form": dress_form} if dress_form else {}),
         "body_cm": {key: float(body[key]) for key in BODY_KEYS if body.get(key) is not None},
         "scanner": scanner,
         "generator_version": __version__,
@@ -263,6 +270,59 @@ def run_synth(
     }
 
 
+def run_form_scan(body: dict, *, seed: int, out, spec: dict | None = None, of: str) -> dict:
+    """Scan the bare dress form of a kimono's set-up and write it as a scan directory.
+
+    The form stands as it does under the kimono of ``body`` (its neck, hands and stand
+    placed from that garment), scanned alone in a pose of its own (``seed``). Writes
+    ``scan.ply`` (mm, vertex colours), ``meta.yaml`` (``units``, ``up: +y``, the scanner,
+    ``notes``) and ``truth/pose.json`` (template cm -> the form scan's mm).
+
+    Parameters
+    ----------
+    body : dict
+        Body measurements, cm.
+    seed : int
+    out : path-like
+    spec : dict, optional
+        Grid spec with ``_weld``; default: :func:`template_spec`.
+    of : str
+        The id of the kimono scan whose set-up this is (for ``notes``).
+
+    Returns
+    -------
+    dict
+        ``id``, ``vertices``, ``faces``, ``bytes``.
+    """
+    out = Path(out)
+    k = kimono_for(body, spec or template_spec())
+    s = ScannerSettings()
+    r = scan(k, body, seed=seed, settings=s, garment=False)
+    write_ply(
+        out / "scan.ply", r["V"], r["F"], r["colors"], comment="bare dress form, virtual scan; units: mm"
+    )
+    meta = {
+        "id": out.name,
+        "units": "mm",
+        "up": "+y",
+        "scanner": {
+            "kind": "virtual (kimono_pipeline.scanner)",
+            "views": int(sum(s.rings)),
+            "seed": int(seed),
+        },
+        "notes": f"the bare dress form of {of}'s set-up, scanned without the kimono",
+        "generator_version": __version__,
+    }
+    write_text(out / "meta.yaml", _yaml(meta))
+    write_json(out / "truth" / "pose.json", r["pose"])
+    return {
+        "id": meta["id"],
+        "vertices": len(r["V"]),
+        "faces": len(r["F"]),
+        "bytes": (out / "scan.ply").stat().st_size,
+    }
+
+
 def _yaml(obj, indent=0) -> str:
     """Tiny deterministic YAML writer for nested dicts of scalars."""
     lines = []
@@ -279,7 +339,8 @@ def _yaml(obj, indent=0) -> str:
 
 
 def make_raw_scans(out) -> list[dict]:
-    """Regenerate ``raw_scans/``: template, manifest and the 15 scans (deterministic).
+    """Regenerate ``raw_scans/``: template, manifest, the 15 scans and the base set-up's
+    bare dress form (``base_9AR/dress_form/``; deterministic).
 
     Parameters
     ----------
@@ -307,8 +368,19 @@ def make_raw_scans(out) -> list[dict]:
         seed = 1000 + i
         log.info("make-raw-scans: scan %d/%d %s", i + 1, len(bodies), body["id"])
         profile = body.get("profile", "virtual")
-        rep = run_synth(body, seed=seed, out=out / body["id"], spec=spec, scan_id=body["id"], profile=profile)
+        form = "dress_form" if body is BASE else None  # the base set-up's bare form, scanned too
+        rep = run_synth(
+            body,
+            seed=seed,
+            out=out / body["id"],
+            spec=spec,
+            scan_id=body["id"],
+            profile=profile,
+            dress_form=form,
+        )
         report.append(rep)
+        if form:
+            run_form_scan(body, seed=FORM_SEED, out=out / body["id"] / form, spec=spec, of=body["id"])
         source = f"synthetic:kimono_pipeline {__version__} seed={seed}"
         if profile != "virtual":
             source += f" profile={profile}"

@@ -1,5 +1,6 @@
 id: "base_9AR"
 units: "mm"
+dress_form: "dress_form"
 body_cm:
   height: 158.0
   bust: 83.0
