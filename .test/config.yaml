@@ -1,6 +1,7 @@
 # The small dataset of the workflow's tests (snakemake-workflows' .test/ convention):
-# config.yaml but for its manifest (three of the shipped raw_scans, linked from
-# raw_scans/ beside it) and two bodies inside their range. Run from the repository:
+# config.yaml but for its manifest (four of the shipped raw_scans, one of them as
+# photogrammetry writes it, linked from raw_scans/ beside it) and two bodies inside
+# their range. Run from the repository:
 #   snakemake --cores 2 --directory .test
 # Paths are relative to this directory. tests/test_workflow.py checks that nothing
 # else differs from ../config.yaml.

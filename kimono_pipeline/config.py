@@ -4,6 +4,7 @@ the JSON schemas shipped with the package (``kimono_pipeline/schemas``)."""
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 import jsonschema
@@ -196,6 +197,46 @@ def scan_mesh_path(scan_dir, meta: dict | None = None) -> Path:
             "name the one to use in meta.yaml's 'file:'"
         )
     return found[0]
+
+
+def mesh_companions(mesh) -> list[Path]:
+    """The files a mesh file reads beside it: an OBJ's material libraries and their
+    texture maps, a glTF's external buffers and images (the workflow's inputs too, so
+    a changed texture reruns the scan's jobs).
+
+    Parameters
+    ----------
+    mesh : str or path-like
+
+    Returns
+    -------
+    list of Path
+        Those that exist, in the order the files name them (a PLY, GLB or STL: none).
+    """
+    mesh = Path(mesh)
+    names = []
+    suffix = mesh.suffix.lower()
+    if suffix == ".obj":
+        for line in mesh.read_text(encoding="utf-8", errors="replace").splitlines():
+            if line.startswith("mtllib "):
+                mtl = line.split(None, 1)[1].strip()
+                names.append(mtl)
+                if (mesh.parent / mtl).is_file():
+                    for m in (mesh.parent / mtl).read_text(encoding="utf-8", errors="replace").splitlines():
+                        if m.strip().startswith("map_"):
+                            names.append(m.split()[-1])
+    elif suffix == ".gltf":
+        doc = json.loads(mesh.read_text(encoding="utf-8"))
+        for item in [*doc.get("buffers", []), *doc.get("images", [])]:
+            uri = item.get("uri", "")
+            if uri and not uri.startswith("data:"):
+                names.append(uri)
+    out = []
+    for n in names:
+        p = mesh.parent / n
+        if p.is_file() and p not in out:
+            out.append(p)
+    return out
 
 
 def _yaml_problem(exc) -> str:

@@ -1,6 +1,6 @@
-"""The whole workflow on the small dataset of .test/ (three of the shipped raw_scans,
+"""The whole workflow on the small dataset of .test/ (four of the shipped raw_scans,
 linked, and two bodies: snakemake-workflows' convention), in a copy of the
-repository, run as ``snakemake --directory .test``. The figures of the full 13
+repository, run as ``snakemake --directory .test``. The figures of the full 15
 scans and 6 bodies are benchmarks/' (benchmarks/run_all.py)."""
 
 import base64
@@ -32,6 +32,9 @@ SCANS = [r["id"] for r in load_manifest(TEST / "raw_scans/manifest.tsv")]
 BODIES = [b["name"] for b in TEST_CFG["bodies"]]
 #: a target of the small dataset whose dimensions its truth checks (its rows are the template's)
 TARGET = "tall_9AT"
+#: a target as another scanner writes it: photogrammetry (OBJ + JPEG atlas, metres, Z up
+#: without up:, on a turntable): the workflow takes the manifest's mixed formats
+OTHER_SCANNER = "mid_tall"
 
 
 @pytest.fixture(scope="module")
@@ -70,8 +73,9 @@ def test_the_small_dataset_is_the_shipped_config_and_scans():
     assert all(b in cfg["bodies"] for b in TEST_CFG["bodies"]) and len(BODIES) == 2
     rows = (TEST / "raw_scans/manifest.tsv").read_text().splitlines()
     shipped = (RAW / "manifest.tsv").read_text().splitlines()
-    assert rows[0] == shipped[0] and set(rows[1:]) <= set(shipped[1:]) and len(rows) == 4
+    assert rows[0] == shipped[0] and set(rows[1:]) <= set(shipped[1:]) and len(rows) == 5
     assert SCANS[0] == cfg["base_scan"] and TARGET in SCANS and "petite_7AP" in SCANS
+    assert (TEST / "raw_scans" / OTHER_SCANNER / "scan.obj").is_file()
     for sid in [*SCANS, "template"]:
         assert (TEST / "raw_scans" / sid).resolve() == RAW / sid, sid
     assert (TEST / "benchmarks/figures").resolve() == ROOT / "benchmarks/figures"
@@ -82,11 +86,11 @@ def test_main_job_summarises_every_scan_and_sizes_every_body(main_run):
     assert code == 0, out[-3000:]
     work = repo / ".test"
     n_scans = len((work / "raw_scans/manifest.tsv").read_text().splitlines()) - 1
-    assert n_scans == len(SCANS) == 3
+    assert n_scans == len(SCANS) == 4
     table = (work / "results/summarize_scans/summary.tsv").read_text().splitlines()
     assert len(table) == n_scans + 1
     assert [line.split("\t")[0] for line in table[1:]] == SCANS
-    assert all(int(line.split("\t")[2]) > 50_000 for line in table[1:])
+    assert all(int(line.split("\t")[2]) > 25_000 for line in table[1:])  # mid_tall: 30 908
     assert sorted(p.stem for p in (work / "results/size_body").glob("*.json")) == sorted(BODIES)
     assert len(list((work / "results/register_scan").glob("*.ply"))) == n_scans
     assert len(list((work / "results/clean_scan").glob("*.ply"))) == n_scans
@@ -197,7 +201,7 @@ def test_library_holds_every_scan_as_offsets_from_the_base(work, cli, monkeypatc
         assert np.abs(rel).mean() <= DIMENSION_MEAN_BOUND, (sid, rel)
         assert max(abs(rel[names.index(d)]) for d in LONG_DIMENSIONS) <= LONG_DIMENSION_BOUND, sid
         checked.append(str(sid))
-    assert checked == ["base_9AR", TARGET]
+    assert checked == ["base_9AR", TARGET, OTHER_SCANNER]
     with open(lib / "dimensions.csv") as f:
         csv_rows = f.read().splitlines()
     assert len(csv_rows) == len(ids) + 1 and csv_rows[0].startswith("shape,role,body_height_cm")

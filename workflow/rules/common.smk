@@ -7,7 +7,14 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(workflow.basedir)))
 
-from kimono_pipeline.config import NUMERIC as BODY_FIELDS, validate_config, load_manifest, scan_mesh_path  # noqa: E402
+from kimono_pipeline.config import (  # noqa: E402
+    NUMERIC as BODY_FIELDS,
+    load_manifest,
+    load_meta,
+    mesh_companions,
+    scan_mesh_path,
+    validate_config,
+)
 from kimono_pipeline.report import figure_jsons  # noqa: E402
 from kimono_pipeline.tailoring.sizing import sizing_options  # noqa: E402
 
@@ -79,10 +86,16 @@ def package_sources(script):
 
 
 def scan_files(wildcards):
-    return {
-        "ply": str(scan_mesh_path(f"{RAW}/{wildcards.scan}")),
-        "meta": f"{RAW}/{wildcards.scan}/meta.yaml",
-    }
+    """A scan's mesh, its meta.yaml, the files the mesh reads (an OBJ's MTL and texture)
+    and, when meta.yaml names one, the set-up's dress-form scan (its meta.yaml and mesh)."""
+    scan_dir = Path(f"{RAW}/{wildcards.scan}")
+    meta = load_meta(scan_dir)
+    mesh = scan_mesh_path(scan_dir, meta)
+    companions = [str(p) for p in mesh_companions(mesh)]
+    if meta.get("dress_form"):
+        form = scan_dir / meta["dress_form"]
+        companions += [str(form / "meta.yaml"), str(scan_mesh_path(form))]
+    return {"ply": str(mesh), "meta": str(scan_dir / "meta.yaml"), "companions": companions}
 
 
 def body_params(wildcards):
