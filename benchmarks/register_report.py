@@ -2,8 +2,10 @@
 against its true pose.
 
 Run: .venv/bin/python benchmarks/register_report.py
-Prints per scan: time, ICP fitness and inlier RMSE, rotation error (deg) and
-the displacement of the true kimono surface after registration (cm).
+Prints per scan: time, fitness and inlier RMSE on the final pose, rotation error (deg),
+the displacement of the true kimono surface after registration (cm) and its mean
+offset along x, y, z (mm); then the means over the scans (issue 28, item 4: the
+placement by the hem line and the back's symmetry).
 """
 
 import json

@@ -27,6 +27,7 @@ OUT = ROOT / "benchmarks/figures"
 #: name -> (script, arguments, what it compares)
 SCRIPTS = {
     "run_all": ("run_all.py", [], "headline timings and memory (issue 7)"),
+    "register": ("register_report.py", [], "clean and register against the true pose (issue 28)"),
     "correspond": ("correspond_report.py", [], "scan processing against the scanner's truth (issue 3)"),
     "fit": ("fit_report.py", [], "fitting against the virtual tailor's garments (issue 5)"),
     "fit_truth_library": (
@@ -40,7 +41,8 @@ SCRIPTS = {
     "scan_variants": (
         "scan_variants.py",
         [],
-        "three shipped scans in every format, axis, colour, clutter, occlusion and density (issue 28)",
+        "three shipped scans in every format, axis, colour, clutter, occlusion, density and scanner"
+        " profile (issue 28)",
     ),
 }
 FIGURE = re.compile(r"^\s*([A-Za-z_][\w]*): (-?[\d.]+)\b", flags=re.M)

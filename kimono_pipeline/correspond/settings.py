@@ -58,10 +58,17 @@ class CorrespondSettings:
     others keep these defaults. Lengths are cm in the template frame unless an
     entry says otherwise; a weight is relative to a scan match's, which is 1. A
     "level" is one stiffness level of the fit (``stiffness``). What the defaults
-    give over the 13 shipped scans is in docs/results.md: 1.82 / 4.38 mm mean /
-    p95 correspondence error, dimensions 0.26 / 0.98 % mean / max. The
-    measurements behind the values are in docs/method/correspond.md, the values
-    tried and not kept in docs/decisions.md.
+    give over the shipped scans is in docs/results.md. The measurements behind
+    the values are in docs/method/correspond.md, the values tried and not kept in
+    docs/decisions.md.
+
+    The settings that follow the scanner's reconstruction (``merge_gap``,
+    ``boundary_margin``, ``opening_margins``, ``ridge_offset``, ``loop_smoothing``)
+    were measured on the virtual scanner's 13 scans (1 mm noise, depth-8 Poisson
+    trimmed 0.5 cm from its samples). The same values serve the other scanner
+    profiles (benchmarks/scan_variants.py's ``profile_*`` cases and the shipped
+    mid_tall and short_round: docs/method/scans.md); a user does not tune them
+    for their scanner.
 
     Parameters
     ----------

@@ -23,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from ..config import scan_mesh_path
 from ..errors import RegistrationError
@@ -228,7 +229,6 @@ def garment_pieces(X: np.ndarray, F: np.ndarray, template_points: np.ndarray, di
     -------
     (n,) bool
     """
-    from scipy.spatial import cKDTree  # noqa: PLC0415
 
     comp = vertex_components(F, len(X))
     d, _ = cKDTree(template_points).query(X, distance_upper_bound=distance)
@@ -262,7 +262,6 @@ def mirror_offset(X: np.ndarray, N: np.ndarray, radius: float, iterations: int =
     float
         c, cm.
     """
-    from scipy.spatial import cKDTree  # noqa: PLC0415
 
     back = X[:, 2] < np.median(X[:, 2])
     B, NB = X[back], N[back]

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import trimesh
+from scipy.spatial import Delaunay
 
 from ..errors import GarmentError
 
@@ -162,8 +163,6 @@ def turntable(noise_cm: float = 0.05, seed: int = 0):
     V : (n, 3) float
     F : (m, 3) int
     """
-    from scipy.spatial import Delaunay  # noqa: PLC0415
-
     r, h, top, sp = (TURNTABLE[k] for k in ("radius", "thickness", "top", "spacing"))
     rings = int(np.ceil(r / sp))
     pts = [np.zeros((1, 2))]

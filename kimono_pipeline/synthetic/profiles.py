@@ -18,10 +18,12 @@ The figures are those typical of each kind (docs/method/synthetic.md):
 
 from __future__ import annotations
 
+import io
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 from ..io import write_bytes, write_ply, write_text
 from .scanner import ScannerSettings
@@ -171,10 +173,6 @@ def vertex_atlas(colors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _write_textured_obj(out_dir: Path, V, F, C, comment: str) -> None:
-    import io  # noqa: PLC0415
-
-    from PIL import Image  # noqa: PLC0415
-
     lines = [f"# {comment}", "mtllib scan.mtl", "usemtl scan"]
     lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in V]
     if C is None:
