@@ -65,10 +65,13 @@ class CorrespondSettings:
     The settings that follow the scanner's reconstruction (``merge_gap``,
     ``boundary_margin``, ``opening_margins``, ``ridge_offset``, ``loop_smoothing``)
     were measured on the virtual scanner's 13 scans (1 mm noise, depth-8 Poisson
-    trimmed 0.5 cm from its samples). The same values serve the other scanner
-    profiles (benchmarks/scan_variants.py's ``profile_*`` cases and the shipped
-    mid_tall and short_round: docs/method/scans.md); a user does not tune them
-    for their scanner.
+    trimmed 0.5 cm from its samples). The same values are used for every scanner
+    (a user does not tune them); re-checked on the other profiles
+    (benchmarks/scan_variants.py's ``profile_*`` cases, the shipped mid_tall and
+    short_round: docs/method/scans.md) they give means within 1 mm of the
+    virtual scans' but for the phone's (+1.58 mm), and short_round's 衽幅 is
+    1.99 % off where the virtual scans stay within 0.98 %: a margin that follows
+    the scanner, not yet measured from the scan itself.
 
     Parameters
     ----------

@@ -12,7 +12,7 @@ class FitSettings:
     The stage ``fit_body`` takes them from config.yaml ``fit:``
     (:func:`settings_from_config`); the others keep these defaults. What the
     defaults give is in docs/results.md: every dimension of the 6 config bodies
-    met to 0.0 %, and 3.76 / 8.44 mm leave-one-out, 2.07 / 6.09 mm fresh-body
+    met to 0.0 %, and 3.52 / 8.23 mm leave-one-out, 2.00 / 5.62 mm fresh-body
     vertex error (mean / p95). The reasons behind the method are in
     docs/method/fit.md.
 
@@ -58,7 +58,7 @@ class FitSettings:
     dimension_correction : bool
         False: stop after the weights (an ablation; the dimensions are then the
         blend's). The correction makes the dimensions exact and hardly moves the
-        shape: without it, 3.76 / 8.44 mm leave-one-out, 2.06 / 6.09 fresh.
+        shape: without it, 3.52 / 8.20 mm leave-one-out, 2.00 / 5.61 fresh.
     extrapolation_limit : float
         How far a body measurement may lie outside the library's scanned range,
         as a share of the range's upper end, and still be fitted (flagged as

@@ -261,8 +261,8 @@ def to_garment_frame(X: np.ndarray, template: dict, anchors=None) -> tuple[np.nd
     the library would take that offset for shape. The garment's own frame:
     the hem at the template's height (the mannequin stands on the floor) and
     the back seam on the template's centre plane (left and right are cut
-    alike). Over the shipped targets, each scan's frame lies 1.68 mm from its
-    true frame relative to the base's as registered and 1.38 mm in the garment
+    alike). Over the shipped targets, each scan's frame lies 1.66 mm from its
+    true frame relative to the base's as registered and 1.57 mm in the garment
     frame (mean over the vertices; docs/results.md). The rest is rotation and
     depth, which these anchors do not fix.
 
