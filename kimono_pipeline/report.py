@@ -37,7 +37,10 @@ RENDER_NAMES = [
 #: the bolt layouts shown per body, in this order (render.run writes them)
 LAYOUT_NAMES = ["bolt_check_before", "bolt_check_after"]
 #: benchmarks/figures/<name>.json shown, in this order (benchmarks/save_figures.py writes them)
-FIGURE_NAMES = ("run_all", "correspond", "fit", "fit_truth_library", "texture", "uv_floor", "serve")
+FIGURE_NAMES = (
+    "run_all", "register", "correspond", "scan_variants", "fit", "fit_truth_library", "texture",
+    "uv_floor", "serve",
+)  # fmt: skip
 
 _CSS = """
 body{font:14px/1.4 system-ui,sans-serif;margin:1.5em auto;max-width:1200px;color:#222;padding:0 1em}

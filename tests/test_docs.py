@@ -85,3 +85,18 @@ def test_readme_is_a_user_s_page():
     assert not re.search(r"20\d\d-\d\d-\d\d", text)  # no dated figures
     for command in ("make run", "make test", "make serve"):
         assert command in text
+
+
+def test_the_report_shows_every_figure_file_save_figures_writes():
+    import importlib.util
+
+    from kimono_pipeline.report import FIGURE_NAMES
+
+    spec = importlib.util.spec_from_file_location("save_figures", ROOT / "benchmarks/save_figures.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    assert (
+        sorted(FIGURE_NAMES)
+        == sorted(mod.SCRIPTS)
+        == sorted(p.stem for p in (ROOT / "benchmarks/figures").glob("*.json"))
+    )

@@ -299,7 +299,8 @@ class Corresponder(GarmentLines, RestShape):
         figures : dict
             ``openings``: per opening found, ``scan_boundary_cm``,
             ``template_loop_cm`` and ``landmark_residual_cm_mean``;
-            ``openings_used`` (list of str); ``sized_stretch``: stretch group ->
+            ``openings_used`` (list of str); ``openings_missing`` (the fold, when the
+            scan has no boundary along it: its gap closed); ``sized_stretch``: stretch group ->
             [u, v] (None: measured on the fit); ``key_rows_cm``
             (:func:`~kimono_pipeline.mesh.rows.key_row_depths`, or None);
             ``landmarks`` (int); ``held_lines_cm``: held dimension -> ``target``
@@ -313,8 +314,8 @@ class Corresponder(GarmentLines, RestShape):
         Raises
         ------
         CorrespondError
-            A scan without boundary, one on which the hem, the fold or the
-            neckline (when they are landmarks) or every opening is missing, or
+            A scan without boundary, one on which the hem or the neckline (when
+            they are landmarks) or every opening is missing, or
             ``dims`` without a dimension the sized stretch or the widths need.
         RowsError
             ``dims`` without a dimension the key rows need.
@@ -375,11 +376,18 @@ class Corresponder(GarmentLines, RestShape):
             margin=s.boundary_margin,
             margins=s.opening_margins,
         )
-        for need in ("hem", "fold", "neck"):
+        for need in ("hem", "neck"):
             if need in wanted and need not in names:
                 raise CorrespondError(
                     f"no scan boundary lies along the {need} opening (a kimono has hem, fold and neckline)"
                 )
+        # the ohashori fold's gap closes in a coarse, noisy reconstruction (a phone's
+        # 3 mm): its line then follows the fit, and the figures say so
+        missing = [n for n in ("fold",) if n in wanted and n not in names]
+        if missing:
+            log.warning(
+                "correspond: no scan boundary along the %s opening; placed by the fit", ",".join(missing)
+            )
         # where an opening narrows below what the scanner resolves (the ends of
         # a cuff slit, the top of the underarm gap), the scan is closed: those
         # template loop vertices have no boundary to go to
@@ -512,6 +520,7 @@ class Corresponder(GarmentLines, RestShape):
                 for i, n in enumerate(names)
             },
             "openings_used": names,
+            "openings_missing": missing,
             # u, v; None: measured on the fit
             "sized_stretch": {
                 self.group_name[g]: [None if np.isnan(r) else float(r) for r in sized[g]]
