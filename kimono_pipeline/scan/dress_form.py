@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 
 from ..errors import ManifestError
 from .files import UNIT_TO_CM, detect_unit
-from .register import detect_up, up_rotation
+from .register import detect_up, up_rotation, yaw_rotation
 
 
 @dataclass(frozen=True)
@@ -56,11 +56,6 @@ class FormSettings:
     fine_voxel: float = 0.3
     min_fitness: float = 0.42
     max_rmse: float = 0.25
-
-
-def _yaw(a: float) -> np.ndarray:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 def register_form(P: np.ndarray, Q: np.ndarray, settings: FormSettings | None = None) -> dict:
@@ -98,7 +93,7 @@ def register_form(P: np.ndarray, Q: np.ndarray, settings: FormSettings | None = 
     best = None
     hyps = []
     for k in range(s.yaw_hypotheses):
-        R = _yaw(2 * np.pi * k / s.yaw_hypotheses)
+        R = yaw_rotation(2 * np.pi * k / s.yaw_hypotheses)
         T = np.eye(4)
         T[:3, :3] = R
         T[:3, 3] = top_p - R @ top_q

@@ -284,7 +284,8 @@ def mirror_offset(X: np.ndarray, N: np.ndarray, radius: float, iterations: int =
     return c
 
 
-def _yaw(a: float) -> np.ndarray:
+def yaw_rotation(a: float) -> np.ndarray:
+    """(3, 3) float: the rotation by ``a`` radians about +Y (the up axis)."""
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
@@ -387,7 +388,7 @@ def register(
     hyps = []
     for k in range(s.yaw_hypotheses):
         T = np.eye(4)
-        T[:3, :3] = _yaw(2 * np.pi * k / s.yaw_hypotheses)
+        T[:3, :3] = yaw_rotation(2 * np.pi * k / s.yaw_hypotheses)
         T[:3, 3] = t_centre
         init = T @ T0
         r = reg.registration_icp(src, tgt, s.max_corr, init, p2l, crit)
